@@ -1,0 +1,128 @@
+//! Where the data-parallel stages run: the CPU (all cores, rayon) or the GPU (`gpu.rs`).
+//!
+//! Both produce exactly the same integers (the kernels are exact), so the choice of backend never
+//! changes a byte of the output.
+
+use rayon::prelude::*;
+
+use crate::kernels::delta_check::delta_check;
+use crate::kernels::fit_accumulate::{fit_accumulate, SUMS};
+use crate::kernels::octree_check::octree_check;
+use crate::kernels::CellGeom;
+
+/// Time spent per stage, for benchmarks.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StageTimes {
+    pub fit: f64,
+    pub check: f64,
+    pub transfer: f64,
+}
+
+/// The data-parallel stages of the encoder.
+pub trait Backend: Send {
+    /// A short name for reports ("cpu", or the GPU adapter's name).
+    fn name(&self) -> String;
+    /// Called once per frame before the stages below, with the frame's reconstructed previous
+    /// positions and snapped originals (the GPU uploads them here).
+    fn begin_frame(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]]);
+    /// Normal-equation sums of every cell of one octree level.
+    fn fit_level(&mut self, cells: &[CellGeom], order: &[u32], prev: &[[i32; 3]], orig: &[[i32; 3]]) -> Vec<[i64; SUMS]>;
+    /// Predictions (in `order`'s arrangement) and per-cell pass flags of one level.
+    #[allow(clippy::too_many_arguments)]
+    fn check_level(
+        &mut self,
+        cells: &[CellGeom],
+        vectors: &[[[i32; 3]; 8]],
+        order: &[u32],
+        prev: &[[i32; 3]],
+        orig: &[[i32; 3]],
+        r2: u32,
+    ) -> (Vec<[i32; 3]>, Vec<bool>);
+    /// Failure mask of the delta coder's candidate bit depths.
+    fn delta_check(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32;
+    /// Accumulated stage times.
+    fn times(&self) -> StageTimes;
+}
+
+/// The reference backend: the CPU twins, over all cores.
+#[derive(Clone, Debug, Default)]
+pub struct CpuBackend {
+    times: StageTimes,
+}
+
+/// Cells with fewer vertices than this are grouped into one rayon task.
+const PAR_GRAIN: usize = 4096;
+
+impl Backend for CpuBackend {
+    fn name(&self) -> String {
+        "cpu".into()
+    }
+
+    fn begin_frame(&mut self, _prev: &[[i32; 3]], _orig: &[[i32; 3]]) {}
+
+    fn fit_level(&mut self, cells: &[CellGeom], order: &[u32], prev: &[[i32; 3]], orig: &[[i32; 3]]) -> Vec<[i64; SUMS]> {
+        let t = std::time::Instant::now();
+        let total: usize = cells.iter().map(|c| c.len as usize).sum();
+        let out = if total < PAR_GRAIN {
+            cells.iter().map(|c| fit_accumulate(c, order, prev, orig)).collect()
+        } else {
+            cells.par_iter().with_min_len(8).map(|c| fit_accumulate(c, order, prev, orig)).collect()
+        };
+        self.times.fit += t.elapsed().as_secs_f64();
+        out
+    }
+
+    fn check_level(
+        &mut self,
+        cells: &[CellGeom],
+        vectors: &[[[i32; 3]; 8]],
+        order: &[u32],
+        prev: &[[i32; 3]],
+        orig: &[[i32; 3]],
+        r2: u32,
+    ) -> (Vec<[i32; 3]>, Vec<bool>) {
+        let t = std::time::Instant::now();
+        let mut pred = vec![[0i32; 3]; order.len()];
+        // Cells cover disjoint, increasing ranges of `order`: split `pred` along them.
+        let mut slices: Vec<(&CellGeom, &[[i32; 3]; 8], &mut [[i32; 3]])> = Vec::with_capacity(cells.len());
+        let mut rest: &mut [[i32; 3]] = &mut pred;
+        let mut at = 0usize;
+        for (c, v) in cells.iter().zip(vectors) {
+            let (_, tail) = std::mem::take(&mut rest).split_at_mut(c.start as usize - at);
+            let (mine, tail) = tail.split_at_mut(c.len as usize);
+            at = (c.start + c.len) as usize;
+            slices.push((c, v, mine));
+            rest = tail;
+        }
+        let run = |(c, v, mine): &mut (&CellGeom, &[[i32; 3]; 8], &mut [[i32; 3]])| {
+            let local = CellGeom { start: 0, ..**c };
+            let ord = &order[c.start as usize..(c.start + c.len) as usize];
+            octree_check(&local, v, ord, prev, orig, r2, mine)
+        };
+        let ok: Vec<bool> = if order.len() < PAR_GRAIN {
+            slices.iter_mut().map(run).collect()
+        } else {
+            slices.par_iter_mut().with_min_len(8).map(run).collect()
+        };
+        self.times.check += t.elapsed().as_secs_f64();
+        (pred, ok)
+    }
+
+    fn delta_check(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32 {
+        let t = std::time::Instant::now();
+        let m = if prev.len() < PAR_GRAIN {
+            delta_check(prev, orig, min, range, r2)
+        } else {
+            prev.par_chunks(PAR_GRAIN)
+                .zip(orig.par_chunks(PAR_GRAIN))
+                .map(|(p, o)| delta_check(p, o, min, range, r2))
+                .reduce(|| 0, |a, b| a | b)
+        };
+        self.times.check += t.elapsed().as_secs_f64();
+        m
+    }
+
+    fn times(&self) -> StageTimes {
+        self.times
+    }
+}

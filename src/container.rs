@@ -1,0 +1,362 @@
+//! The `.hym` container: header, triangle list, frames with length and checksum, key-frame index.
+//! docs/FORMAT.md describes every field; this file is its implementation.
+//!
+//! Parsing never panics and never trusts a size field before checking it against the bytes present.
+
+use crate::error::{Error, Result};
+
+/// First 8 bytes of every `.hym` file.
+pub const MAGIC: [u8; 8] = [0x89, b'H', b'Y', b'M', b'\r', b'\n', 0x1A, b'\n'];
+/// Format version written by this build.
+pub const VERSION: u16 = 1;
+/// Last 4 bytes of every `.hym` file.
+pub const TRAILER_MAGIC: [u8; 4] = *b"HYMI";
+/// Limits on counts (checked before any allocation they size).
+pub const MAX_VERTICES: u32 = 1 << 26;
+pub const MAX_FRAMES: u32 = 1 << 24;
+pub const MAX_TRIANGLES: u32 = 1 << 27;
+const HEADER_LEN: usize = 78;
+
+/// How a frame is coded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrameKind {
+    /// Intra coded; resets prediction and adaptive models (a seek point).
+    Key,
+    /// Octree motion coder.
+    Octree,
+    /// Delta coder.
+    Delta,
+}
+
+impl FrameKind {
+    fn to_bits(self) -> u64 {
+        match self {
+            FrameKind::Key => 0,
+            FrameKind::Octree => 1,
+            FrameKind::Delta => 2,
+        }
+    }
+    fn from_bits(b: u64) -> Option<Self> {
+        match b {
+            0 => Some(FrameKind::Key),
+            1 => Some(FrameKind::Octree),
+            2 => Some(FrameKind::Delta),
+            _ => None,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            FrameKind::Key => "key",
+            FrameKind::Octree => "octree",
+            FrameKind::Delta => "delta",
+        }
+    }
+}
+
+/// The fixed header of a stream.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Header {
+    pub vertex_count: u32,
+    pub frame_count: u32,
+    pub triangle_count: u32,
+    /// Key frame every this many frames (0: frame 0 only).
+    pub keyframe_interval: u32,
+    /// The guaranteed maximum Euclidean error, in the data's units.
+    pub max_error: f64,
+    /// Largest extent of frame 0's bounding box (for percentages).
+    pub extent: f64,
+    pub lattice_origin: [f64; 3],
+    pub lattice_unit: f64,
+    pub lattice_r2: u32,
+    /// Encoder mode that wrote the stream (informational): 0 hybrid, 1 octree, 2 delta.
+    pub mode: u8,
+    pub frame_rate: Option<f32>,
+    pub start_frame: Option<f32>,
+}
+
+/// Where one frame lies in the file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameEntry {
+    pub kind: FrameKind,
+    /// Offset of the frame's payload.
+    pub offset: u64,
+    pub len: u32,
+    pub crc: u32,
+}
+
+/// A parsed stream: header, the triangle block, and the frame table.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    pub header: Header,
+    pub triangles_offset: u64,
+    pub triangles_len: u32,
+    pub triangles_crc: u32,
+    pub frames: Vec<FrameEntry>,
+    /// Key frames listed by the index: `(frame, offset of its length field)`.
+    pub index: Vec<(u32, u64)>,
+}
+
+pub fn crc(bytes: &[u8]) -> u32 {
+    crc32fast::hash(bytes)
+}
+
+fn put_varint(out: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+/// Writes a stream piece by piece.
+pub struct Writer {
+    pub out: Vec<u8>,
+    index: Vec<(u32, u64)>,
+    frames: u32,
+}
+
+impl Writer {
+    pub fn new(h: &Header, triangles: &[u8]) -> Writer {
+        let mut out = Vec::with_capacity(1 << 16);
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&VERSION.to_le_bytes());
+        out.extend_from_slice(&(HEADER_LEN as u16).to_le_bytes());
+        let start = out.len();
+        out.extend_from_slice(&h.vertex_count.to_le_bytes());
+        out.extend_from_slice(&h.frame_count.to_le_bytes());
+        out.extend_from_slice(&h.triangle_count.to_le_bytes());
+        out.extend_from_slice(&h.keyframe_interval.to_le_bytes());
+        out.extend_from_slice(&h.max_error.to_le_bytes());
+        out.extend_from_slice(&h.extent.to_le_bytes());
+        for o in h.lattice_origin {
+            out.extend_from_slice(&o.to_le_bytes());
+        }
+        out.extend_from_slice(&h.lattice_unit.to_le_bytes());
+        out.extend_from_slice(&h.lattice_r2.to_le_bytes());
+        out.push(h.mode);
+        out.push(h.frame_rate.is_some() as u8 | ((h.start_frame.is_some() as u8) << 1));
+        out.extend_from_slice(&h.frame_rate.unwrap_or(0.0).to_le_bytes());
+        out.extend_from_slice(&h.start_frame.unwrap_or(0.0).to_le_bytes());
+        debug_assert_eq!(out.len() - start, HEADER_LEN);
+        let c = crc(&out);
+        out.extend_from_slice(&c.to_le_bytes());
+        out.extend_from_slice(&(triangles.len() as u32).to_le_bytes());
+        out.extend_from_slice(&crc(triangles).to_le_bytes());
+        out.extend_from_slice(triangles);
+        Writer { out, index: Vec::new(), frames: 0 }
+    }
+
+    /// Appends one frame.
+    pub fn frame(&mut self, kind: FrameKind, payload: &[u8]) {
+        if kind == FrameKind::Key {
+            self.index.push((self.frames, self.out.len() as u64));
+        }
+        put_varint(&mut self.out, ((payload.len() as u64) << 2) | kind.to_bits());
+        self.out.extend_from_slice(&crc(payload).to_le_bytes());
+        self.out.extend_from_slice(payload);
+        self.frames += 1;
+    }
+
+    /// Appends the index and trailer; returns the file.
+    pub fn finish(mut self) -> Vec<u8> {
+        let at = self.out.len() as u64;
+        let start = self.out.len();
+        self.out.extend_from_slice(&(self.index.len() as u32).to_le_bytes());
+        for &(f, o) in &self.index {
+            self.out.extend_from_slice(&f.to_le_bytes());
+            self.out.extend_from_slice(&o.to_le_bytes());
+        }
+        let c = crc(&self.out[start..]);
+        self.out.extend_from_slice(&c.to_le_bytes());
+        self.out.extend_from_slice(&at.to_le_bytes());
+        self.out.extend_from_slice(&TRAILER_MAGIC);
+        self.out
+    }
+}
+
+struct Cursor<'a> {
+    b: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Cursor<'a> {
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8]> {
+        if self.b.len() - self.pos < n {
+            return Err(Error::corrupt(
+                self.pos as u64,
+                None,
+                format!("truncated: {what} needs {n} bytes, {} left", self.b.len() - self.pos),
+            ));
+        }
+        let s = &self.b[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+    fn u16(&mut self, w: &str) -> Result<u16> {
+        Ok(u16::from_le_bytes(self.take(2, w)?.try_into().unwrap()))
+    }
+    fn u32(&mut self, w: &str) -> Result<u32> {
+        Ok(u32::from_le_bytes(self.take(4, w)?.try_into().unwrap()))
+    }
+    fn u64(&mut self, w: &str) -> Result<u64> {
+        Ok(u64::from_le_bytes(self.take(8, w)?.try_into().unwrap()))
+    }
+    fn f64(&mut self, w: &str) -> Result<f64> {
+        Ok(f64::from_le_bytes(self.take(8, w)?.try_into().unwrap()))
+    }
+    fn f32(&mut self, w: &str) -> Result<f32> {
+        Ok(f32::from_le_bytes(self.take(4, w)?.try_into().unwrap()))
+    }
+    fn varint(&mut self, w: &str) -> Result<u64> {
+        let start = self.pos;
+        let mut v = 0u64;
+        for i in 0..10 {
+            let b = self.take(1, w)?[0];
+            v |= ((b & 0x7F) as u64) << (7 * i);
+            if b & 0x80 == 0 {
+                return Ok(v);
+            }
+        }
+        Err(Error::corrupt(start as u64, None, format!("{w}: varint longer than 10 bytes")))
+    }
+}
+
+/// Parses the header, triangle block location and frame table of a stream. Frame payloads are
+/// located, not checked: their checksums are verified when decoded.
+pub fn parse(bytes: &[u8]) -> Result<Layout> {
+    let mut c = Cursor { b: bytes, pos: 0 };
+    let magic = c.take(8, "magic")?;
+    if magic != MAGIC {
+        return Err(Error::corrupt(0, None, "not a hymesh stream (bad magic)"));
+    }
+    let version = c.u16("version")?;
+    if version != VERSION {
+        return Err(Error::Unsupported(format!("format version {version}; this build reads version {VERSION}")));
+    }
+    let hlen = c.u16("header length")? as usize;
+    if hlen < HEADER_LEN {
+        return Err(Error::corrupt(10, None, format!("header length {hlen}, expected at least {HEADER_LEN}")));
+    }
+    let hstart = c.pos;
+    let hb = c.take(hlen, "header")?;
+    let stored = c.u32("header checksum")?;
+    if crc(&bytes[..hstart + hlen]) != stored {
+        return Err(Error::corrupt(hstart as u64, None, "header checksum mismatch"));
+    }
+    let mut h = Cursor { b: hb, pos: 0 };
+    let vertex_count = h.u32("")?;
+    let frame_count = h.u32("")?;
+    let triangle_count = h.u32("")?;
+    let keyframe_interval = h.u32("")?;
+    let max_error = h.f64("")?;
+    let extent = h.f64("")?;
+    let lattice_origin = [h.f64("")?, h.f64("")?, h.f64("")?];
+    let lattice_unit = h.f64("")?;
+    let lattice_r2 = h.u32("")?;
+    let mode = h.take(1, "")?[0];
+    let flags = h.take(1, "")?[0];
+    let fr = h.f32("")?;
+    let sf = h.f32("")?;
+    let header = Header {
+        vertex_count,
+        frame_count,
+        triangle_count,
+        keyframe_interval,
+        max_error,
+        extent,
+        lattice_origin,
+        lattice_unit,
+        lattice_r2,
+        mode,
+        frame_rate: (flags & 1 != 0).then_some(fr),
+        start_frame: (flags & 2 != 0).then_some(sf),
+    };
+    let bad = |m: String| Err(Error::corrupt(hstart as u64, None, m));
+    if vertex_count == 0 || vertex_count > MAX_VERTICES {
+        return bad(format!("vertex count {vertex_count} outside 1..={MAX_VERTICES}"));
+    }
+    if frame_count == 0 || frame_count > MAX_FRAMES {
+        return bad(format!("frame count {frame_count} outside 1..={MAX_FRAMES}"));
+    }
+    if triangle_count > MAX_TRIANGLES {
+        return bad(format!("triangle count {triangle_count} above {MAX_TRIANGLES}"));
+    }
+    if !(max_error.is_finite() && max_error > 0.0 && lattice_unit.is_finite() && lattice_unit > 0.0)
+        || lattice_origin.iter().any(|o| !o.is_finite())
+    {
+        return bad("threshold or lattice is not finite and positive".into());
+    }
+    // Every frame costs at least 5 bytes (length, checksum): reject counts the file cannot hold.
+    let rest = (bytes.len() - c.pos) as u64;
+    if frame_count as u64 * 5 > rest {
+        return bad(format!("header claims {frame_count} frames, but only {rest} bytes follow"));
+    }
+    let triangles_len = c.u32("triangle block length")?;
+    let triangles_crc = c.u32("triangle block checksum")?;
+    let triangles_offset = c.pos as u64;
+    c.take(triangles_len as usize, "triangle block")?;
+    // A coded triangle costs well over 1/64 byte; a key frame's vertex well over 1/256 byte.
+    if triangle_count as u64 > (triangles_len as u64 + 8) * 64 {
+        return Err(Error::corrupt(
+            triangles_offset,
+            None,
+            format!("header claims {triangle_count} triangles, block holds {triangles_len} bytes"),
+        ));
+    }
+    let mut frames = Vec::with_capacity(frame_count as usize);
+    for f in 0..frame_count as usize {
+        let at = c.pos as u64;
+        let word = c.varint("frame length").map_err(|e| with_frame(e, f))?;
+        let kind = FrameKind::from_bits(word & 3)
+            .ok_or_else(|| Error::corrupt(at, Some(f), format!("unknown frame kind {}", word & 3)))?;
+        if f == 0 && kind != FrameKind::Key {
+            return Err(Error::corrupt(at, Some(0), "frame 0 is not a key frame"));
+        }
+        let len = word >> 2;
+        if len > u32::MAX as u64 {
+            return Err(Error::corrupt(at, Some(f), format!("frame length {len} too large")));
+        }
+        let crc = c.u32("frame checksum").map_err(|e| with_frame(e, f))?;
+        let offset = c.pos as u64;
+        c.take(len as usize, "frame payload").map_err(|e| with_frame(e, f))?;
+        if kind == FrameKind::Key && (len as u64) * 256 + 1024 < vertex_count as u64 {
+            return Err(Error::corrupt(
+                at,
+                Some(f),
+                format!("key frame of {len} bytes cannot hold {vertex_count} vertices"),
+            ));
+        }
+        frames.push(FrameEntry { kind, offset, len: len as u32, crc });
+    }
+    // Index and trailer.
+    let index_at = c.pos as u64;
+    let n = c.u32("index count")?;
+    if n > frame_count {
+        return Err(Error::corrupt(index_at, None, format!("index lists {n} key frames of {frame_count} frames")));
+    }
+    let mut index = Vec::with_capacity(n as usize);
+    for _ in 0..n {
+        index.push((c.u32("index entry")?, c.u64("index entry")?));
+    }
+    let icrc = c.u32("index checksum")?;
+    if crc(&bytes[index_at as usize..c.pos - 4]) != icrc {
+        return Err(Error::corrupt(index_at, None, "index checksum mismatch"));
+    }
+    let pointer = c.u64("trailer")?;
+    let tm = c.take(4, "trailer magic")?;
+    if tm != TRAILER_MAGIC || pointer != index_at {
+        return Err(Error::corrupt(c.pos as u64 - 12, None, "bad trailer"));
+    }
+    if c.pos != bytes.len() {
+        return Err(Error::corrupt(c.pos as u64, None, format!("{} unexpected bytes after the trailer", bytes.len() - c.pos)));
+    }
+    Ok(Layout { header, triangles_offset, triangles_len, triangles_crc, frames, index })
+}
+
+fn with_frame(e: Error, f: usize) -> Error {
+    match e {
+        Error::Corrupt { offset, message, .. } => Error::Corrupt { offset, frame: Some(f), message },
+        e => e,
+    }
+}

@@ -1,0 +1,170 @@
+//! Adaptive binarisation of integers on top of the range coder.
+//!
+//! A value is coded as: is-zero (adaptive), sign (adaptive), then the magnitude's Elias-gamma class
+//! in unary (one adaptive context per position), then its two highest mantissa bits (adaptive, by
+//! class) and the rest raw. Callers pick among several [`IntModel`]s to condition on context.
+//!
+//! Every function takes a [`BitIo`], so the encoder and the decoder run the same code: the encoder
+//! passes the value and gets it back, the decoder passes anything and gets the decoded value.
+
+use crate::rangecoder::{BitIo, Prob};
+
+/// Largest magnitude class; values up to `2^(MAX_CLASS+1) - 1` are representable. Part of the format.
+pub const MAX_CLASS: u32 = 30;
+const CLASSES: usize = MAX_CLASS as usize + 1;
+
+/// Adaptive model for one stream of integers.
+#[derive(Clone, Debug)]
+pub struct IntModel {
+    zero: Prob,
+    sign: Prob,
+    class: [Prob; CLASSES],
+    mant_hi: [Prob; CLASSES],
+    mant_lo: [[Prob; 2]; CLASSES],
+}
+
+impl Default for IntModel {
+    fn default() -> Self {
+        IntModel {
+            zero: Prob::default(),
+            sign: Prob::default(),
+            class: [Prob::default(); CLASSES],
+            mant_hi: [Prob::default(); CLASSES],
+            mant_lo: [[Prob::default(); 2]; CLASSES],
+        }
+    }
+}
+
+impl IntModel {
+    /// Codes an unsigned magnitude `m >= 1` (class, then mantissa).
+    fn magnitude<B: BitIo>(&mut self, io: &mut B, m: u32) -> u32 {
+        let c_enc = 31 - m.max(1).leading_zeros();
+        let mut c = 0u32;
+        while c < MAX_CLASS {
+            let more = io.bit(&mut self.class[c as usize], c < c_enc);
+            if !more {
+                break;
+            }
+            c += 1;
+        }
+        if c == 0 {
+            return 1;
+        }
+        let ci = c as usize;
+        // mantissa: c bits below the leading one.
+        let hi = io.bit(&mut self.mant_hi[ci], (m >> (c - 1)) & 1 == 1) as u32;
+        let mut v = 2 | hi;
+        if c >= 2 {
+            let lo = io.bit(&mut self.mant_lo[ci][hi as usize], (m >> (c - 2)) & 1 == 1) as u32;
+            v = (v << 1) | lo;
+            if c >= 3 {
+                let rest = io.bits(m, c - 2);
+                v = (v << (c - 2)) | rest;
+            }
+        }
+        v
+    }
+
+    /// Codes a signed value in `[-(2^31 - 1), 2^31 - 1]`.
+    pub fn code<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
+        let is_zero = io.bit(&mut self.zero, value == 0);
+        if is_zero {
+            return 0;
+        }
+        let neg = io.bit(&mut self.sign, value < 0);
+        let m = self.magnitude(io, value.unsigned_abs()) as i64;
+        (if neg { -m } else { m }) as i32
+    }
+
+    /// Codes an unsigned value in `[0, 2^31 - 2]`.
+    pub fn code_unsigned<B: BitIo>(&mut self, io: &mut B, value: u32) -> u32 {
+        self.magnitude(io, value.wrapping_add(1)).wrapping_sub(1)
+    }
+}
+
+/// An adaptive model over symbols of `bits` bits, coded most significant bit first with one context
+/// per tree node for the top `MODELLED` bits, and raw bits below.
+#[derive(Clone, Debug)]
+pub struct BitTree {
+    bits: u32,
+    nodes: Vec<Prob>,
+}
+
+impl BitTree {
+    /// Bits modelled adaptively at most; lower bits are raw. Part of the format.
+    pub const MODELLED: u32 = 10;
+
+    pub fn new(bits: u32) -> Self {
+        let m = bits.min(Self::MODELLED);
+        BitTree { bits, nodes: vec![Prob::default(); 1 << m] }
+    }
+
+    pub fn bits(&self) -> u32 {
+        self.bits
+    }
+
+    pub fn code<B: BitIo>(&mut self, io: &mut B, value: u32) -> u32 {
+        let m = self.bits.min(Self::MODELLED);
+        let raw = self.bits - m;
+        let top = value >> raw;
+        let mut node = 1usize;
+        for i in (0..m).rev() {
+            let b = io.bit(&mut self.nodes[node], (top >> i) & 1 == 1);
+            node = (node << 1) | b as usize;
+        }
+        let top = (node - (1 << m)) as u32;
+        if raw > 0 {
+            let low = io.bits(value, raw);
+            (top << raw) | low
+        } else {
+            top
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rangecoder::{RangeDecoder, RangeEncoder};
+
+    #[test]
+    fn integers_round_trip() {
+        let values: Vec<i32> = [0, 1, -1, 2, -2, 3, 7, -8, 100, -1000, 65535, -65536, 1 << 20]
+            .into_iter()
+            .chain([i32::MAX, -i32::MAX, (1 << 30) + 12345])
+            .chain((0..2000).map(|i| ((i * 7919) % 201) - 100))
+            .collect();
+        let mut m = [IntModel::default(), IntModel::default()];
+        let mut enc = RangeEncoder::new();
+        for (i, &v) in values.iter().enumerate() {
+            m[i % 2].code(&mut enc, v);
+            m[1].code_unsigned(&mut enc, v.unsigned_abs().min((1 << 31) - 2));
+        }
+        let bytes = enc.finish();
+        let mut m = [IntModel::default(), IntModel::default()];
+        let mut dec = RangeDecoder::new(&bytes);
+        for (i, &v) in values.iter().enumerate() {
+            assert_eq!(m[i % 2].code(&mut dec, 0), v);
+            assert_eq!(m[1].code_unsigned(&mut dec, 0), v.unsigned_abs().min((1 << 31) - 2));
+        }
+    }
+
+    #[test]
+    fn bit_tree_round_trip() {
+        for bits in [0u32, 1, 3, 10, 14, 20] {
+            let mask = ((1u64 << bits) - 1) as u32;
+            let vals: Vec<u32> = (0..500u32).map(|i| i.wrapping_mul(2654435761) & mask).collect();
+            let mut t = BitTree::new(bits);
+            let mut enc = RangeEncoder::new();
+            for &v in &vals {
+                t.code(&mut enc, v);
+            }
+            let bytes = enc.finish();
+            let mut t = BitTree::new(bits);
+            let mut dec = RangeDecoder::new(&bytes);
+            for &v in &vals {
+                assert_eq!(t.code(&mut dec, 0), v);
+            }
+        }
+    }
+}

@@ -1,0 +1,65 @@
+//! Intra coder for frame 0 and key frames: per-axis uniform quantization that meets the bound,
+//! spatial prediction from already-decoded mesh neighbours, adaptive arithmetic coding.
+//!
+//! Vertex `v` is predicted by the mean of its neighbours with a smaller index (all decoded before
+//! it), or by vertex `v - 1` when it has none; the quantized residual is coded per axis.
+
+use crate::animation::Adjacency;
+use crate::intcoder::IntModel;
+use crate::lattice::round_div;
+use crate::rangecoder::BitIo;
+
+/// Adaptive contexts of the intra coder: by axis, and whether the vertex had decoded neighbours.
+#[derive(Clone, Debug, Default)]
+pub struct IntraModels {
+    resid: [[IntModel; 3]; 2],
+}
+
+/// Quantizes a snapped frame to the intra grid of step `step` (indices, not positions).
+pub fn intra_quantize(orig: &[[i32; 3]], step: i32) -> Vec<[i32; 3]> {
+    orig.iter().map(|o| o.map(|c| round_div(c as i64, step as i64) as i32)).collect()
+}
+
+/// Codes the grid indices of one key frame; returns the reconstructed lattice positions.
+/// Encoder: `indices` holds the frame's indices. Decoder: pass `None`.
+pub fn code_intra<B: BitIo>(
+    io: &mut B,
+    adj: &Adjacency,
+    vertex_count: usize,
+    step: i32,
+    indices: Option<&[[i32; 3]]>,
+    models: &mut IntraModels,
+) -> Result<Vec<[i32; 3]>, String> {
+    let limit = (crate::lattice::MAX_COORD * 2 / step as i64) as i32;
+    let mut q = vec![[0i32; 3]; vertex_count];
+    for v in 0..vertex_count {
+        let mut sum = [0i64; 3];
+        let mut n = 0i64;
+        for &nb in adj.neighbours(v) {
+            if (nb as usize) < v {
+                for a in 0..3 {
+                    sum[a] += q[nb as usize][a] as i64;
+                }
+                n += 1;
+            }
+        }
+        let ctx = (n > 0) as usize;
+        let pred: [i32; 3] = if n > 0 {
+            sum.map(|s| round_div(s, n) as i32)
+        } else if v > 0 {
+            q[v - 1]
+        } else {
+            [0; 3]
+        };
+        for a in 0..3 {
+            let want = indices.map_or(0, |ix| ix[v][a].wrapping_sub(pred[a]));
+            let r = models.resid[ctx][a].code(io, want);
+            let val = pred[a] as i64 + r as i64;
+            if val.abs() > limit as i64 {
+                return Err(format!("vertex {v}: key-frame coordinate out of range"));
+            }
+            q[v][a] = val as i32;
+        }
+    }
+    Ok(q.into_iter().map(|c| c.map(|x| x * step)).collect())
+}

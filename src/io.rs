@@ -1,0 +1,336 @@
+//! Reading and writing the files users have: Point Cache 2 (+ OBJ for the triangles), OBJ, and
+//! folders of per-frame OBJ files. Output files are written whole or not at all.
+//!
+//! OBJ is parsed here rather than with `tobj`: tobj renumbers vertices in order of first use by a
+//! face (and drops unused ones), which would break the vertex correspondence with a PC2 cache, whose
+//! points are in the OBJ's `v` order. `tests/io.rs` cross-checks this reader against tobj.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::animation::Animation;
+use crate::error::{Error, Result};
+
+const PC2_MAGIC: &[u8; 12] = b"POINTCACHE2\0";
+
+/// A mesh read from OBJ: positions in file order and fan-triangulated faces.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ObjMesh {
+    pub positions: Vec<[f32; 3]>,
+    pub triangles: Vec<[u32; 3]>,
+}
+
+fn read_file(path: &Path) -> Result<Vec<u8>> {
+    fs::read(path).map_err(|e| Error::io(path, e))
+}
+
+/// Parses OBJ text: `v` lines (positions, in order) and `f` lines (polygons, fan-triangulated;
+/// `v`, `v/vt`, `v//vn`, `v/vt/vn` and negative indices accepted). Other lines are ignored.
+pub fn parse_obj(text: &str, path: &Path) -> Result<ObjMesh> {
+    let mut m = ObjMesh::default();
+    let mut poly: Vec<u32> = Vec::new();
+    for (ln, line) in text.lines().enumerate() {
+        let line = line.trim();
+        let mut it = line.split_ascii_whitespace();
+        match it.next() {
+            Some("v") => {
+                let mut p = [0f32; 3];
+                for (a, slot) in p.iter_mut().enumerate() {
+                    let tok = it.next().ok_or_else(|| {
+                        Error::bad_input(path, format!("line {}: vertex has {a} coordinates, expected 3", ln + 1))
+                    })?;
+                    *slot = tok.parse::<f32>().map_err(|_| {
+                        Error::bad_input(path, format!("line {}: bad coordinate {tok:?}", ln + 1))
+                    })?;
+                    if !slot.is_finite() {
+                        return Err(Error::bad_input(path, format!("line {}: non-finite coordinate {tok:?}", ln + 1)));
+                    }
+                }
+                m.positions.push(p);
+            }
+            Some("f") => {
+                poly.clear();
+                for tok in it {
+                    let first = tok.split('/').next().unwrap_or("");
+                    let idx: i64 = first.parse().map_err(|_| {
+                        Error::bad_input(path, format!("line {}: bad face index {tok:?}", ln + 1))
+                    })?;
+                    let n = m.positions.len() as i64;
+                    let zero_based = if idx > 0 { idx - 1 } else { n + idx };
+                    if idx == 0 || zero_based < 0 || zero_based >= n {
+                        return Err(Error::bad_input(
+                            path,
+                            format!("line {}: face index {idx} outside the {n} vertices defined so far", ln + 1),
+                        ));
+                    }
+                    poly.push(zero_based as u32);
+                }
+                if poly.len() < 3 {
+                    return Err(Error::bad_input(path, format!("line {}: face with {} vertices", ln + 1, poly.len())));
+                }
+                for i in 1..poly.len() - 1 {
+                    m.triangles.push([poly[0], poly[i], poly[i + 1]]);
+                }
+            }
+            _ => {}
+        }
+    }
+    if m.positions.is_empty() {
+        return Err(Error::bad_input(path, "no vertices (`v` lines)"));
+    }
+    Ok(m)
+}
+
+/// Reads an OBJ file.
+pub fn read_obj(path: &Path) -> Result<ObjMesh> {
+    let bytes = read_file(path)?;
+    let text = String::from_utf8_lossy(&bytes);
+    parse_obj(&text, path)
+}
+
+/// Parses a Point Cache 2 file into frames.
+pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<(Vec<Vec<[f32; 3]>>, f32, f32)> {
+    if bytes.len() < 32 || &bytes[..12] != PC2_MAGIC {
+        return Err(Error::bad_input(path, "not a Point Cache 2 file (expected signature POINTCACHE2)"));
+    }
+    let i32_at = |o: usize| i32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
+    let f32_at = |o: usize| f32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
+    let version = i32_at(12);
+    if version != 1 {
+        return Err(Error::bad_input(path, format!("PC2 version {version}, expected 1")));
+    }
+    let points = i32_at(16);
+    let start = f32_at(20);
+    let rate = f32_at(24);
+    let samples = i32_at(28);
+    if points <= 0 || samples <= 0 {
+        return Err(Error::bad_input(path, format!("PC2 header: {points} points, {samples} samples")));
+    }
+    let need = (points as u64) * (samples as u64) * 12 + 32;
+    if (bytes.len() as u64) < need {
+        return Err(Error::bad_input(
+            path,
+            format!("PC2 truncated: header promises {samples} frames of {points} points ({need} bytes), file has {}", bytes.len()),
+        ));
+    }
+    let (p, s) = (points as usize, samples as usize);
+    let mut frames = Vec::with_capacity(s);
+    let mut off = 32;
+    for _ in 0..s {
+        let mut fr = Vec::with_capacity(p);
+        for _ in 0..p {
+            fr.push([f32_at(off), f32_at(off + 4), f32_at(off + 8)]);
+            off += 12;
+        }
+        frames.push(fr);
+    }
+    Ok((frames, start, rate))
+}
+
+/// Serialises frames as Point Cache 2.
+pub fn pc2_bytes(frames: &[Vec<[f32; 3]>], start_frame: f32, sample_rate: f32) -> Vec<u8> {
+    let v = frames.first().map_or(0, Vec::len);
+    let mut out = Vec::with_capacity(32 + frames.len() * v * 12);
+    out.extend_from_slice(PC2_MAGIC);
+    out.extend_from_slice(&1i32.to_le_bytes());
+    out.extend_from_slice(&(v as i32).to_le_bytes());
+    out.extend_from_slice(&start_frame.to_le_bytes());
+    out.extend_from_slice(&sample_rate.to_le_bytes());
+    out.extend_from_slice(&(frames.len() as i32).to_le_bytes());
+    for f in frames {
+        for p in f {
+            for c in p {
+                out.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+    }
+    out
+}
+
+/// Serialises one frame as OBJ text (positions with full float32 precision, 1-based faces).
+pub fn obj_text(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(positions.len() * 36 + triangles.len() * 24);
+    s.push_str("# written by hymesh\n");
+    for p in positions {
+        // `{:?}` prints the shortest string that reads back as the same f32.
+        let _ = writeln!(s, "v {:?} {:?} {:?}", p[0], p[1], p[2]);
+    }
+    for t in triangles {
+        let _ = writeln!(s, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    s
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder, renamed into place when
+/// complete: an interrupted or failing write leaves any existing file untouched.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let res = (|| -> std::io::Result<()> {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    if let Err(e) = res {
+        let _ = fs::remove_file(&tmp);
+        return Err(Error::io(path, e));
+    }
+    Ok(())
+}
+
+/// Sort key for natural order: `frame_2` before `frame_10`.
+fn natural_key(s: &str) -> Vec<(u8, u128, String)> {
+    let mut key = Vec::new();
+    let mut chars = s.chars().peekable();
+    while let Some(&c) = chars.peek() {
+        if c.is_ascii_digit() {
+            let mut n = String::new();
+            while let Some(&d) = chars.peek().filter(|d| d.is_ascii_digit()) {
+                n.push(d);
+                chars.next();
+            }
+            key.push((0, n.parse::<u128>().unwrap_or(u128::MAX), n));
+        } else {
+            let mut t = String::new();
+            while let Some(&d) = chars.peek().filter(|d| !d.is_ascii_digit()) {
+                t.push(d);
+                chars.next();
+            }
+            key.push((1, 0, t));
+        }
+    }
+    key
+}
+
+/// The `.obj` files of a folder in natural order.
+pub fn obj_folder_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x.eq_ignore_ascii_case("obj")))
+        .collect();
+    files.sort_by_cached_key(|p| natural_key(&p.file_name().unwrap_or_default().to_string_lossy()));
+    if files.is_empty() {
+        return Err(Error::bad_input(dir, "folder holds no .obj files"));
+    }
+    Ok(files)
+}
+
+/// Reads a folder of per-frame OBJ files (natural order). Every frame must have frame 0's vertex
+/// count and triangle list; the error names the first frame that differs.
+pub fn read_obj_folder(dir: &Path) -> Result<Animation> {
+    let files = obj_folder_files(dir)?;
+    let first = read_obj(&files[0])?;
+    let mut frames = vec![first.positions];
+    for f in &files[1..] {
+        let m = read_obj(f)?;
+        if m.positions.len() != frames[0].len() {
+            return Err(Error::bad_input(
+                f,
+                format!("{} vertices, but {} has {}", m.positions.len(), files[0].display(), frames[0].len()),
+            ));
+        }
+        if m.triangles != first.triangles {
+            return Err(Error::bad_input(f, format!("triangle list differs from {}", files[0].display())));
+        }
+        frames.push(m.positions);
+    }
+    let a = Animation { triangles: first.triangles, frames, frame_rate: None, start_frame: None };
+    Ok(a)
+}
+
+/// Reads an animation: a `.pc2` (with `mesh`, or `NAME.obj` beside it, for the triangles), a folder
+/// of OBJ files, or a single `.obj` (one frame).
+pub fn read_animation(input: &Path, mesh: Option<&Path>) -> Result<Animation> {
+    if input.is_dir() {
+        return read_obj_folder(input);
+    }
+    let ext = input.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    match ext.as_str() {
+        "pc2" => {
+            let bytes = read_file(input)?;
+            let (frames, start, rate) = parse_pc2(&bytes, input)?;
+            let mesh_path = mesh.map(Path::to_path_buf).unwrap_or_else(|| input.with_extension("obj"));
+            let obj = if mesh_path.exists() || mesh.is_some() {
+                read_obj(&mesh_path)?
+            } else {
+                return Err(Error::bad_input(
+                    input,
+                    format!("no triangle list: {} does not exist (give one with --mesh FILE.obj)", mesh_path.display()),
+                ));
+            };
+            if obj.positions.len() != frames[0].len() {
+                return Err(Error::bad_input(
+                    &mesh_path,
+                    format!("{} vertices, but the cache {} has {} points", obj.positions.len(), input.display(), frames[0].len()),
+                ));
+            }
+            let mut a = Animation { triangles: obj.triangles, frames, frame_rate: None, start_frame: Some(start) };
+            if rate.is_finite() && rate > 0.0 {
+                a.frame_rate = Some(1.0 / rate);
+            }
+            Ok(a)
+        }
+        "obj" => {
+            let m = read_obj(input)?;
+            Ok(Animation { triangles: m.triangles, frames: vec![m.positions], frame_rate: None, start_frame: None })
+        }
+        _ => Err(Error::bad_input(input, "unknown input type: expected a .pc2 file, an .obj file or a folder of .obj files")),
+    }
+}
+
+/// Writes frames as `path` (.pc2) plus the triangle list as OBJ beside it (frame 0's positions).
+pub fn write_pc2(path: &Path, anim: &Animation) -> Result<()> {
+    let rate = anim.frame_rate.map_or(1.0, |r| 1.0 / r);
+    write_atomic(path, &pc2_bytes(&anim.frames, anim.start_frame.unwrap_or(0.0), rate))?;
+    write_atomic(&path.with_extension("obj"), obj_text(&anim.frames[0], &anim.triangles).as_bytes())
+}
+
+/// Writes every frame as `dir/frame_NNNN.obj`.
+pub fn write_obj_folder(dir: &Path, anim: &Animation) -> Result<()> {
+    fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let digits = (anim.frames.len().max(1) - 1).to_string().len().max(4);
+    for (i, f) in anim.frames.iter().enumerate() {
+        let p = dir.join(format!("frame_{i:0digits$}.obj"));
+        write_atomic(&p, obj_text(f, &anim.triangles).as_bytes())?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn obj_fan_and_negative_indices() {
+        let m = parse_obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1/1 2/2 3/3 4/4\nf -1 -2 -3\n", Path::new("t")).unwrap();
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3], [3, 2, 1]]);
+        assert!(parse_obj("v 0 0 0\nf 1 2 3\n", Path::new("t")).is_err());
+        assert!(parse_obj("v 0 nan 0\n", Path::new("t")).is_err());
+        assert!(parse_obj("# nothing\n", Path::new("t")).is_err());
+    }
+
+    #[test]
+    fn pc2_round_trip_and_truncation() {
+        let frames = vec![vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.5]]; 3];
+        let b = pc2_bytes(&frames, 0.0, 1.0);
+        assert_eq!(parse_pc2(&b, Path::new("t")).unwrap().0, frames);
+        for cut in [0, 10, 31, b.len() - 1] {
+            assert!(parse_pc2(&b[..cut], Path::new("t")).is_err());
+        }
+    }
+
+    #[test]
+    fn natural_order() {
+        let mut v = vec!["f_10.obj", "f_2.obj", "f_1.obj"];
+        v.sort_by_cached_key(|s| natural_key(s));
+        assert_eq!(v, ["f_1.obj", "f_2.obj", "f_10.obj"]);
+    }
+}

@@ -1,0 +1,80 @@
+//! # hymesh
+//!
+//! A codec for animated triangle meshes (fixed connectivity, new vertex positions every frame) with a
+//! **guaranteed maximum error**: every vertex of every decoded frame, as the float32 the decoder
+//! writes, lies within a distance `T` of the original.
+//!
+//! It implements the hybrid method of Zhang, Owen and Xu ("Hybrid Coding for Animated Polygonal
+//! Meshes"): every inter frame is coded by an octree motion coder and by a delta coder, and the
+//! smaller is kept. See the README for the file-by-file map and docs/FORMAT.md for the bitstream.
+//!
+//! ```
+//! use hymesh::{Animation, Decoder, Device, EncodeOptions, Encoder, Threshold};
+//! let frames = (0..4).map(|f| vec![[f as f32, 0.0, 0.0], [f as f32, 1.0, 0.0], [0.0, 0.0, 1.0]]).collect();
+//! let anim = Animation::new(vec![[0, 1, 2]], frames)?;
+//! let mut opts = EncodeOptions::new(Threshold::Percent(1.0));
+//! opts.device = Device::Cpu;
+//! let enc = Encoder::new(opts).encode(&anim)?;
+//! let back = Decoder::new(enc.bytes)?.decode_all()?;
+//! assert_eq!(back.frames.len(), 4);
+//! # Ok::<(), hymesh::Error>(())
+//! ```
+
+mod animation;
+mod backend;
+mod connectivity;
+mod container;
+mod decoder;
+mod delta;
+mod encoder;
+mod error;
+#[cfg(feature = "gpu")]
+mod gpu;
+mod intcoder;
+mod intra;
+pub mod io;
+pub mod kernels;
+mod lattice;
+pub mod metrics;
+mod octree;
+mod rangecoder;
+
+pub use animation::Animation;
+pub use backend::{Backend, CpuBackend, StageTimes};
+pub use container::{FrameEntry, FrameKind, Header};
+pub use decoder::Decoder;
+pub use encoder::{Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameStats, Mode, Threshold};
+pub use error::{Error, Result};
+pub use lattice::{within, Lattice};
+
+/// Picks the backend for `device`. `Auto` prints which one it took on stderr.
+pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
+    match device {
+        Device::Cpu => Ok(Box::new(CpuBackend::default())),
+        #[cfg(feature = "gpu")]
+        Device::Gpu => Ok(Box::new(gpu::GpuBackend::new()?)),
+        #[cfg(feature = "gpu")]
+        Device::Auto => match gpu::GpuBackend::new() {
+            Ok(g) => {
+                eprintln!("hymesh: using GPU adapter {}", g.name());
+                Ok(Box::new(g))
+            }
+            Err(e) => {
+                eprintln!("hymesh: no GPU adapter ({e}); using the CPU");
+                Ok(Box::new(CpuBackend::default()))
+            }
+        },
+        #[cfg(not(feature = "gpu"))]
+        Device::Gpu => Err(Error::Device("this build has no GPU support (feature `gpu`)".into())),
+        #[cfg(not(feature = "gpu"))]
+        Device::Auto => Ok(Box::new(CpuBackend::default())),
+    }
+}
+
+/// Internal pieces exposed for tests and fuzzing; not a stable API.
+#[doc(hidden)]
+pub mod internals {
+    pub use crate::container::{crc, parse, MAX_FRAMES, MAX_VERTICES};
+    #[cfg(feature = "gpu")]
+    pub use crate::gpu::{GpuBackend, GpuKernels};
+}

@@ -1,0 +1,317 @@
+//! Adaptive binary range coder (the entropy coder under every stream).
+//!
+//! An LZMA-style carry-less range coder with 12-bit adaptive probabilities. Two small changes make it
+//! cheap per frame, which matters when a frame costs a few dozen bytes:
+//! - the always-zero first byte of the LZMA output is not written (the decoder assumes it), and
+//! - the flush picks the value inside the final interval with the most trailing zero bytes and drops
+//!   trailing zero bytes; the decoder reads past the end of its input as zeros.
+//!
+//! The decoder never panics and never loops on bad input: every read is bounds-checked, and running
+//! past the end is counted ([`RangeDecoder::overrun`]) so callers can reject truncated payloads.
+//!
+//! Format constants (part of the bitstream, do not change without a version bump): `PROB_BITS = 12`,
+//! `ADAPT_SHIFT = 5`, `TOP = 1 << 24`, initial probability one half.
+
+/// Probability bits. Part of the format.
+pub const PROB_BITS: u32 = 12;
+const PROB_ONE: u32 = 1 << PROB_BITS;
+/// Adaptation speed. Part of the format.
+const ADAPT_SHIFT: u32 = 5;
+const TOP: u32 = 1 << 24;
+
+/// One adaptive binary context: the probability (out of 4096) that the next bit is 0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Prob(u16);
+
+impl Default for Prob {
+    fn default() -> Self {
+        Prob((PROB_ONE / 2) as u16)
+    }
+}
+
+impl Prob {
+    #[inline]
+    fn update(&mut self, bit: bool) {
+        let p = self.0 as u32;
+        if bit {
+            self.0 = (p - (p >> ADAPT_SHIFT)) as u16;
+        } else {
+            self.0 = (p + ((PROB_ONE - p) >> ADAPT_SHIFT)) as u16;
+        }
+    }
+}
+
+/// Writes bits into a byte buffer.
+#[derive(Clone, Debug)]
+pub struct RangeEncoder {
+    low: u64,
+    range: u32,
+    cache: u8,
+    cache_size: u64,
+    out: Vec<u8>,
+    first: bool,
+}
+
+impl Default for RangeEncoder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl RangeEncoder {
+    pub fn new() -> Self {
+        RangeEncoder { low: 0, range: u32::MAX, cache: 0, cache_size: 1, out: Vec::new(), first: true }
+    }
+
+    #[inline]
+    fn shift_low(&mut self) {
+        if self.low < 0xFF00_0000 || self.low >= 1 << 32 {
+            let carry = (self.low >> 32) as u8;
+            let mut temp = self.cache;
+            loop {
+                let byte = temp.wrapping_add(carry);
+                if self.first {
+                    // The very first byte of an LZMA-style stream is always 0: not stored.
+                    debug_assert_eq!(byte, 0);
+                    self.first = false;
+                } else {
+                    self.out.push(byte);
+                }
+                temp = 0xFF;
+                self.cache_size -= 1;
+                if self.cache_size == 0 {
+                    break;
+                }
+            }
+            self.cache = ((self.low >> 24) & 0xFF) as u8;
+        }
+        self.cache_size += 1;
+        self.low = (self.low & 0x00FF_FFFF) << 8;
+    }
+
+    /// Codes one bit with an adaptive context.
+    #[inline]
+    pub fn bit(&mut self, prob: &mut Prob, bit: bool) {
+        let bound = (self.range >> PROB_BITS) * prob.0 as u32;
+        if bit {
+            self.low += bound as u64;
+            self.range -= bound;
+        } else {
+            self.range = bound;
+        }
+        prob.update(bit);
+        while self.range < TOP {
+            self.range <<= 8;
+            self.shift_low();
+        }
+    }
+
+    /// Codes the low `nbits` bits of `value` with probability one half each (no context).
+    pub fn bits(&mut self, value: u32, nbits: u32) {
+        for i in (0..nbits).rev() {
+            self.range >>= 1;
+            if (value >> i) & 1 == 1 {
+                self.low += self.range as u64;
+            }
+            while self.range < TOP {
+                self.range <<= 8;
+                self.shift_low();
+            }
+        }
+    }
+
+    /// Ends the stream and returns its bytes.
+    pub fn finish(mut self) -> Vec<u8> {
+        // Any value in [low, low + range) decodes the same; take the one whose low 24 bits are zero
+        // (range >= 2^24 guarantees there is one), so the last three bytes are zeros and can be dropped.
+        let aligned = (self.low + 0x00FF_FFFF) & !0x00FF_FFFF;
+        debug_assert!(aligned < self.low + self.range as u64);
+        self.low = aligned;
+        for _ in 0..5 {
+            self.shift_low();
+        }
+        while self.out.last() == Some(&0) {
+            self.out.pop();
+        }
+        self.out
+    }
+
+    /// Bytes written so far (a lower bound on the final size).
+    pub fn len(&self) -> usize {
+        self.out.len() + self.cache_size as usize
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Reads bits written by [`RangeEncoder`].
+#[derive(Clone, Debug)]
+pub struct RangeDecoder<'a> {
+    data: &'a [u8],
+    pos: usize,
+    range: u32,
+    code: u32,
+    overrun: usize,
+}
+
+impl<'a> RangeDecoder<'a> {
+    pub fn new(data: &'a [u8]) -> Self {
+        let mut d = RangeDecoder { data, pos: 0, range: u32::MAX, code: 0, overrun: 0 };
+        for _ in 0..4 {
+            d.code = (d.code << 8) | d.next_byte() as u32;
+        }
+        d
+    }
+
+    #[inline]
+    fn next_byte(&mut self) -> u8 {
+        if let Some(&b) = self.data.get(self.pos) {
+            self.pos += 1;
+            b
+        } else {
+            self.overrun += 1;
+            0
+        }
+    }
+
+    #[inline]
+    fn normalize(&mut self) {
+        while self.range < TOP {
+            self.range <<= 8;
+            self.code = (self.code << 8) | self.next_byte() as u32;
+        }
+    }
+
+    #[inline]
+    pub fn bit(&mut self, prob: &mut Prob) -> bool {
+        let bound = (self.range >> PROB_BITS) * prob.0 as u32;
+        let bit = if self.code < bound {
+            self.range = bound;
+            false
+        } else {
+            self.code -= bound;
+            self.range -= bound;
+            true
+        };
+        prob.update(bit);
+        self.normalize();
+        bit
+    }
+
+    pub fn bits(&mut self, nbits: u32) -> u32 {
+        let mut v = 0u32;
+        for _ in 0..nbits {
+            self.range >>= 1;
+            let b = if self.code >= self.range {
+                self.code -= self.range;
+                1
+            } else {
+                0
+            };
+            v = (v << 1) | b;
+            self.normalize();
+        }
+        v
+    }
+
+    /// How many bytes were read past the end of the input (implicit zeros). A correctly coded
+    /// payload overruns by at most 4 + the number of trailing zero bytes the encoder dropped.
+    pub fn overrun(&self) -> usize {
+        self.overrun
+    }
+}
+
+/// Anything that can take coded bits: the real encoder, or a decoder replaying them. Coding tools
+/// are written once against [`BitIo`] so encoder and decoder walk the same code path.
+pub trait BitIo {
+    /// Encoder: codes `bit`, returns it. Decoder: ignores `bit`, returns the decoded one.
+    fn bit(&mut self, prob: &mut Prob, bit: bool) -> bool;
+    /// Same for `nbits` raw bits.
+    fn bits(&mut self, value: u32, nbits: u32) -> u32;
+}
+
+impl BitIo for RangeEncoder {
+    #[inline]
+    fn bit(&mut self, prob: &mut Prob, bit: bool) -> bool {
+        RangeEncoder::bit(self, prob, bit);
+        bit
+    }
+    #[inline]
+    fn bits(&mut self, value: u32, nbits: u32) -> u32 {
+        RangeEncoder::bits(self, value, nbits);
+        value & ((1u64 << nbits) - 1) as u32
+    }
+}
+
+impl BitIo for RangeDecoder<'_> {
+    #[inline]
+    fn bit(&mut self, prob: &mut Prob, _bit: bool) -> bool {
+        RangeDecoder::bit(self, prob)
+    }
+    #[inline]
+    fn bits(&mut self, _value: u32, nbits: u32) -> u32 {
+        RangeDecoder::bits(self, nbits)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_mixed_bits() {
+        let mut seed = 12345u32;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        let items: Vec<(usize, bool, u32)> =
+            (0..20000).map(|_| ((rnd() % 8) as usize, rnd() % 10 < 2, rnd())).collect();
+        let mut probs = [Prob::default(); 8];
+        let mut enc = RangeEncoder::new();
+        for &(c, b, raw) in &items {
+            enc.bit(&mut probs[c], b);
+            if c == 0 {
+                enc.bits(raw, 7);
+            }
+        }
+        let bytes = enc.finish();
+        let mut probs = [Prob::default(); 8];
+        let mut dec = RangeDecoder::new(&bytes);
+        for &(c, b, raw) in &items {
+            assert_eq!(dec.bit(&mut probs[c]), b);
+            if c == 0 {
+                assert_eq!(dec.bits(7), raw & 127);
+            }
+        }
+        assert!(dec.overrun() <= 8);
+        // 20000 bits at p=0.2 carry ~0.72 bits each plus 2500*7 raw bits.
+        assert!(bytes.len() < (20000.0 * 0.75 / 8.0 + 2500.0 * 7.0 / 8.0) as usize);
+    }
+
+    #[test]
+    fn empty_stream_is_empty() {
+        assert!(RangeEncoder::new().finish().is_empty());
+        let mut enc = RangeEncoder::new();
+        let mut p = Prob::default();
+        enc.bit(&mut p, false);
+        assert!(enc.finish().len() <= 1);
+    }
+
+    #[test]
+    fn garbage_never_panics() {
+        for len in 0..64 {
+            let data: Vec<u8> = (0..len).map(|i| (i * 37 + 11) as u8).collect();
+            let mut dec = RangeDecoder::new(&data);
+            let mut p = Prob::default();
+            for _ in 0..1000 {
+                dec.bit(&mut p);
+                dec.bits(13);
+            }
+        }
+    }
+}
