@@ -82,7 +82,10 @@ pub struct FrameEntry {
     /// Offset of the frame's payload.
     pub offset: u64,
     pub len: u32,
+    /// Checksum over the frame's length-and-kind field and payload.
     pub crc: u32,
+    /// Offset of the frame's length-and-kind field.
+    pub start: u64,
 }
 
 /// A parsed stream: header, the triangle block, and the frame table.
@@ -99,6 +102,14 @@ pub struct Layout {
 
 pub fn crc(bytes: &[u8]) -> u32 {
     crc32fast::hash(bytes)
+}
+
+/// Checksum of a frame: covers its length-and-kind field as well as its payload.
+pub fn frame_crc(word: &[u8], payload: &[u8]) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    h.update(word);
+    h.update(payload);
+    h.finalize()
 }
 
 fn put_varint(out: &mut Vec<u8>, mut v: u64) {
@@ -152,8 +163,10 @@ impl Writer {
         if kind == FrameKind::Key {
             self.index.push((self.frames, self.out.len() as u64));
         }
+        let at = self.out.len();
         put_varint(&mut self.out, ((payload.len() as u64) << 2) | kind.to_bits());
-        self.out.extend_from_slice(&crc(payload).to_le_bytes());
+        let c = frame_crc(&self.out[at..], payload);
+        self.out.extend_from_slice(&c.to_le_bytes());
         self.out.extend_from_slice(payload);
         self.frames += 1;
     }
@@ -327,7 +340,7 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
                 format!("key frame of {len} bytes cannot hold {vertex_count} vertices"),
             ));
         }
-        frames.push(FrameEntry { kind, offset, len: len as u32, crc });
+        frames.push(FrameEntry { kind, offset, len: len as u32, crc, start: at });
     }
     // Index and trailer.
     let index_at = c.pos as u64;
@@ -350,6 +363,11 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
     }
     if c.pos != bytes.len() {
         return Err(Error::corrupt(c.pos as u64, None, format!("{} unexpected bytes after the trailer", bytes.len() - c.pos)));
+    }
+    let keys: Vec<(u32, u64)> =
+        frames.iter().enumerate().filter(|(_, e)| e.kind == FrameKind::Key).map(|(i, e)| (i as u32, e.start)).collect();
+    if keys != index {
+        return Err(Error::corrupt(index_at, None, "key-frame index disagrees with the frames"));
     }
     Ok(Layout { header, triangles_offset, triangles_len, triangles_crc, frames, index })
 }

@@ -118,7 +118,8 @@ impl Decoder {
     fn step(&mut self, f: usize) -> Result<()> {
         let e = self.layout.frames[f];
         let payload = &self.bytes[e.offset as usize..][..e.len as usize];
-        if crc(payload) != e.crc {
+        let word = &self.bytes[e.start as usize..e.offset as usize - 4];
+        if container::frame_crc(word, payload) != e.crc {
             self.state = None;
             return Err(Error::corrupt(e.offset, Some(f), "frame checksum mismatch"));
         }

@@ -50,9 +50,11 @@ impl Lattice {
         let snap_err = 3f64.sqrt() * 0.5 * unit * (1.0 + 1e-9) + out_mag * 1e-12;
         let budget = t - f32_err - snap_err;
         let r = budget / unit;
+        // Coordinates lie within 2 max_abs of the origin (a frame-0 corner): keep them in range.
+        let span_units = 2.0 * max_abs / unit;
         // Demand a useful budget: at least 8 lattice units of radius (a quarter of T).
-        if !(r >= 8.0) {
-            let min_t = f32_err / 0.7;
+        if !(r >= 8.0) || span_units >= MAX_COORD as f64 {
+            let min_t = (f32_err / 0.7).max(2.0 * max_abs * UNITS_PER_T / MAX_COORD as f64 * 1.01);
             return Err(Error::ThresholdTooFine { max_error: t, magnitude: max_abs, min_max_error: min_t });
         }
         let r2 = ((r * r) * (1.0 - 1e-9)).floor() as u32;

@@ -34,10 +34,10 @@ enum DeviceArg {
 #[group(required = true, multiple = false)]
 struct ThresholdArgs {
     /// Maximum Euclidean error per vertex, in the data's units.
-    #[arg(long, value_name = "T")]
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
     max_error: Option<f64>,
     /// Maximum error as a percentage of the largest extent of frame 0's bounding box.
-    #[arg(long, value_name = "P")]
+    #[arg(long, value_name = "P", allow_negative_numbers = true)]
     max_error_pct: Option<f64>,
 }
 

@@ -1,0 +1,104 @@
+//! The container and decoder on good and bad bytes: seeking, truncation, corruption.
+
+mod common;
+
+use common::{animate, grid, Motion};
+use hymesh::{Decoder, Device, EncodeOptions, Encoder, FrameKind, Mode, Threshold};
+
+fn sample(kfi: u32) -> (hymesh::Animation, Vec<u8>) {
+    let (base, tris) = grid(7, 5);
+    let anim = animate(&base, &tris, 9, Motion::Bend, 1.0, 0.0, 5);
+    let mut o = EncodeOptions::new(Threshold::Percent(0.5));
+    o.keyframe_interval = kfi;
+    o.device = Device::Cpu;
+    (anim.clone(), Encoder::new(o).encode(&anim).unwrap().bytes)
+}
+
+#[test]
+fn key_frames_and_seeking() {
+    let (_, bytes) = sample(4);
+    let mut dec = Decoder::new(bytes.clone()).unwrap();
+    let kinds: Vec<FrameKind> = dec.frames().iter().map(|e| e.kind).collect();
+    for (f, k) in kinds.iter().enumerate() {
+        assert_eq!(*k == FrameKind::Key, f % 4 == 0, "frame {f} is {k:?}");
+    }
+    assert_eq!(dec.key_frame_before(7), 4);
+    let all = dec.decode_all().unwrap();
+    let mut dec = Decoder::new(bytes).unwrap();
+    for f in [8, 3, 5, 0, 7, 6, 6, 2] {
+        assert_eq!(dec.decode_frame(f).unwrap(), all.frames[f], "frame {f}");
+    }
+    assert!(dec.decode_frame(9).is_err());
+}
+
+#[test]
+fn every_truncated_prefix_fails_cleanly() {
+    let (_, bytes) = sample(3);
+    for n in 0..bytes.len() {
+        let r = Decoder::new(bytes[..n].to_vec()).and_then(|mut d| d.decode_all());
+        assert!(r.is_err(), "prefix of {n} of {} bytes decoded", bytes.len());
+    }
+    let mut longer = bytes.clone();
+    longer.push(0);
+    assert!(Decoder::new(longer).is_err(), "trailing byte accepted");
+}
+
+#[test]
+fn every_single_bit_flip_is_detected() {
+    let (_, bytes) = sample(0);
+    for i in 0..bytes.len() * 8 {
+        let mut b = bytes.clone();
+        b[i / 8] ^= 1 << (i % 8);
+        let r = Decoder::new(b).and_then(|mut d| d.decode_all());
+        assert!(r.is_err(), "flip of bit {i} (byte {}) went unnoticed", i / 8);
+    }
+}
+
+#[test]
+fn errors_say_where() {
+    let (_, bytes) = sample(0);
+    let dec = Decoder::new(bytes.clone()).unwrap();
+    let f3 = dec.frames()[3];
+    let mut b = bytes.clone();
+    b[f3.offset as usize] ^= 0x10;
+    let e = Decoder::new(b).unwrap().decode_all().unwrap_err().to_string();
+    assert!(e.contains("frame 3") && e.contains("checksum"), "{e}");
+    let e = Decoder::new(b"not a mesh at all".to_vec()).err().unwrap().to_string();
+    assert!(e.contains("bad magic"), "{e}");
+}
+
+#[test]
+fn absurd_header_counts_fail_fast() {
+    let (_, bytes) = sample(0);
+    // vertex count lives right after magic (8), version (2) and header length (2).
+    for (field, value) in [(12usize, u32::MAX), (12, 1 << 26), (16, u32::MAX), (16, 1 << 24), (20, u32::MAX)] {
+        let mut b = bytes.clone();
+        b[field..field + 4].copy_from_slice(&value.to_le_bytes());
+        // Fix the header checksum so the counts themselves are what is judged.
+        let hl = u16::from_le_bytes([b[10], b[11]]) as usize;
+        let c = hymesh::internals::crc(&b[..12 + hl]);
+        b[12 + hl..16 + hl].copy_from_slice(&c.to_le_bytes());
+        let t = std::time::Instant::now();
+        let r = Decoder::new(b).and_then(|mut d| d.decode_all());
+        assert!(r.is_err(), "field {field} = {value} accepted");
+        assert!(t.elapsed().as_secs() < 5);
+    }
+}
+
+#[test]
+fn modes_are_recorded() {
+    let (base, tris) = grid(10, 10);
+    let anim = animate(&base, &tris, 6, Motion::Twist, 1.0, 0.0, 9);
+    for (mode, kind) in [(Mode::Octree, FrameKind::Octree), (Mode::Delta, FrameKind::Delta)] {
+        let mut o = EncodeOptions::new(Threshold::Percent(1.0));
+        o.mode = mode;
+        o.device = Device::Cpu;
+        let enc = Encoder::new(o).encode(&anim).unwrap();
+        let dec = Decoder::new(enc.bytes).unwrap();
+        assert!(dec.frames()[1..].iter().all(|e| e.kind == kind));
+        for (s, e) in enc.stats.frames.iter().zip(dec.frames()) {
+            assert_eq!(s.bytes, e.len as usize);
+        }
+    }
+}
+

@@ -1,0 +1,216 @@
+//! The orbit camera: a target point, a direction (yaw, pitch) and a distance. Mouse drags orbit
+//! and pan, the wheel zooms, and [`OrbitCamera::frame`] fits a bounding sphere in view. The camera
+//! only changes on input, never with the frames that play.
+
+use glam::{Mat4, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Pitch stays inside ±this (radians), short of the poles where yaw is undefined.
+pub const MAX_PITCH: f32 = 1.55;
+/// Radians of orbit per point of mouse drag.
+pub const ORBIT_PER_POINT: f32 = 0.008;
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct OrbitCamera {
+    pub target: [f32; 3],
+    /// Rotation about +Y, radians; 0 looks from +Z towards -Z.
+    pub yaw: f32,
+    /// Elevation, radians; positive looks from above.
+    pub pitch: f32,
+    pub distance: f32,
+    /// Vertical field of view, radians.
+    pub fov_y: f32,
+}
+
+impl Default for OrbitCamera {
+    fn default() -> Self {
+        OrbitCamera { target: [0.0; 3], yaw: 0.5, pitch: 0.3, distance: 3.0, fov_y: 40f32.to_radians() }
+    }
+}
+
+impl OrbitCamera {
+    fn sanitized(&self) -> OrbitCamera {
+        let d = OrbitCamera::default();
+        let ok = |x: f32| x.is_finite();
+        OrbitCamera {
+            target: if self.target.iter().all(|&x| ok(x)) { self.target } else { d.target },
+            yaw: if ok(self.yaw) { self.yaw } else { d.yaw },
+            pitch: if ok(self.pitch) { self.pitch.clamp(-MAX_PITCH, MAX_PITCH) } else { d.pitch },
+            distance: if ok(self.distance) && self.distance > 0.0 { self.distance } else { d.distance },
+            fov_y: if ok(self.fov_y) { self.fov_y.clamp(0.1, 2.5) } else { d.fov_y },
+        }
+    }
+
+    /// Unit vector from the target towards the eye.
+    pub fn back(&self) -> Vec3 {
+        let c = self.sanitized();
+        Vec3::new(c.pitch.cos() * c.yaw.sin(), c.pitch.sin(), c.pitch.cos() * c.yaw.cos())
+    }
+
+    pub fn eye(&self) -> Vec3 {
+        let c = self.sanitized();
+        Vec3::from(c.target) + self.back() * c.distance
+    }
+
+    /// Camera right and up vectors in world space.
+    pub fn right_up(&self) -> (Vec3, Vec3) {
+        let back = self.back();
+        let right = Vec3::Y.cross(back).try_normalize().unwrap_or(Vec3::X);
+        (right, back.cross(right))
+    }
+
+    pub fn view(&self) -> Mat4 {
+        let c = self.sanitized();
+        Mat4::look_at_rh(self.eye(), Vec3::from(c.target), Vec3::Y)
+    }
+
+    /// Near and far planes: around the target, wide enough for what can be framed.
+    pub fn near_far(&self) -> (f32, f32) {
+        let d = self.sanitized().distance;
+        (d * 0.01, d * 100.0)
+    }
+
+    /// Projection (wgpu depth range 0..1) for a viewport of aspect ratio `aspect` (width / height).
+    pub fn proj(&self, aspect: f32) -> Mat4 {
+        let c = self.sanitized();
+        let (n, f) = self.near_far();
+        let aspect = if aspect.is_finite() && aspect > 0.0 { aspect } else { 1.0 };
+        Mat4::perspective_rh(c.fov_y, aspect, n, f)
+    }
+
+    pub fn view_proj(&self, aspect: f32) -> Mat4 {
+        self.proj(aspect) * self.view()
+    }
+
+    /// Orbits by a mouse drag of (`dx`, `dy`) points: right drags turn the view to the right, down
+    /// drags look from higher up.
+    pub fn orbit(&mut self, dx: f32, dy: f32) {
+        *self = self.sanitized();
+        self.yaw -= dx * ORBIT_PER_POINT;
+        self.pitch = (self.pitch + dy * ORBIT_PER_POINT).clamp(-MAX_PITCH, MAX_PITCH);
+        self.yaw = self.yaw.rem_euclid(std::f32::consts::TAU);
+    }
+
+    /// Pans by a drag of (`dx`, `dy`) points in a viewport `height` points tall: the point under the
+    /// mouse at the target's depth follows the mouse.
+    pub fn pan(&mut self, dx: f32, dy: f32, height: f32) {
+        *self = self.sanitized();
+        let per_point = 2.0 * self.distance * (self.fov_y * 0.5).tan() / height.max(1.0);
+        let (right, up) = self.right_up();
+        let t = Vec3::from(self.target) - right * dx * per_point + up * dy * per_point;
+        self.target = t.to_array();
+    }
+
+    /// Zooms: distance times `factor` (< 1 moves closer), within sane limits.
+    pub fn zoom(&mut self, factor: f32) {
+        *self = self.sanitized();
+        if factor.is_finite() && factor > 0.0 {
+            self.distance = (self.distance * factor).clamp(1e-6, 1e9);
+        }
+    }
+
+    /// Points the camera at `center` from the current direction, at the distance where a sphere of
+    /// `radius` fits the viewport of aspect `aspect` with a small margin.
+    pub fn frame(&mut self, center: Vec3, radius: f32, aspect: f32) {
+        *self = self.sanitized();
+        let aspect = if aspect.is_finite() && aspect > 0.0 { aspect } else { 1.0 };
+        let half_y = self.fov_y * 0.5;
+        let half_x = (half_y.tan() * aspect).atan();
+        let half = half_y.min(half_x);
+        let r = if radius.is_finite() && radius > 0.0 { radius } else { 1.0 };
+        self.target = center.to_array();
+        self.distance = r * 1.08 / half.sin();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ndc(m: Mat4, p: Vec3) -> Vec3 {
+        let c = m * p.extend(1.0);
+        c.truncate() / c.w
+    }
+
+    #[test]
+    fn framing_puts_the_whole_box_in_view() {
+        for aspect in [0.5f32, 1.0, 2.4] {
+            for (yaw, pitch) in [(0.0, 0.0), (1.0, 0.7), (-2.0, -1.2)] {
+                let mut c = OrbitCamera { yaw, pitch, ..Default::default() };
+                let (lo, hi) = (Vec3::new(-3.0, 10.0, 2.0), Vec3::new(5.0, 11.0, 7.0));
+                let center = (lo + hi) * 0.5;
+                c.frame(center, ((hi - lo) * 0.5).length(), aspect);
+                assert_eq!(Vec3::from(c.target), center);
+                let m = c.view_proj(aspect);
+                let mut max_extent = 0f32;
+                for i in 0..8 {
+                    let p = Vec3::new(
+                        if i & 1 == 0 { lo.x } else { hi.x },
+                        if i & 2 == 0 { lo.y } else { hi.y },
+                        if i & 4 == 0 { lo.z } else { hi.z },
+                    );
+                    let q = ndc(m, p);
+                    assert!(q.x.abs() <= 1.0 && q.y.abs() <= 1.0, "corner {p} at {q} (aspect {aspect})");
+                    assert!(q.z > 0.0 && q.z < 1.0, "corner {p} depth {}", q.z);
+                    max_extent = max_extent.max(q.x.abs()).max(q.y.abs());
+                }
+                assert!(max_extent > 0.3, "framed too loosely: {max_extent}");
+                // The target projects to the centre.
+                assert!(ndc(m, center).truncate().length() < 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn default_direction_looks_down_minus_z() {
+        let c = OrbitCamera { yaw: 0.0, pitch: 0.0, distance: 2.0, ..Default::default() };
+        assert!((c.eye() - Vec3::new(0.0, 0.0, 2.0)).length() < 1e-6);
+        let (r, u) = c.right_up();
+        assert!((r - Vec3::X).length() < 1e-6 && (u - Vec3::Y).length() < 1e-6);
+    }
+
+    #[test]
+    fn orbit_clamps_pitch_and_keeps_distance() {
+        let mut c = OrbitCamera::default();
+        let d = c.eye().distance(Vec3::from(c.target));
+        c.orbit(0.0, 10_000.0);
+        assert_eq!(c.pitch, MAX_PITCH);
+        c.orbit(0.0, -100_000.0);
+        assert_eq!(c.pitch, -MAX_PITCH);
+        c.orbit(123.0, 0.0);
+        assert!((c.eye().distance(Vec3::from(c.target)) - d).abs() < 1e-4);
+        assert!(c.view().is_finite());
+    }
+
+    #[test]
+    fn pan_moves_the_target_across_the_view_only() {
+        let mut c = OrbitCamera { yaw: 0.7, pitch: 0.4, ..Default::default() };
+        let before = Vec3::from(c.target);
+        let back = c.back();
+        c.pan(30.0, -12.0, 600.0);
+        let moved = Vec3::from(c.target) - before;
+        assert!(moved.length() > 0.0);
+        assert!(moved.dot(back).abs() < 1e-5, "pan must not move along the view axis");
+        // Dragging right moves the target left (the scene follows the mouse).
+        let (right, _) = c.right_up();
+        assert!(moved.dot(right) < 0.0);
+    }
+
+    #[test]
+    fn zoom_scales_distance_and_ignores_bad_factors() {
+        let mut c = OrbitCamera::default();
+        c.zoom(0.5);
+        assert!((c.distance - 1.5).abs() < 1e-6);
+        c.zoom(f32::NAN);
+        c.zoom(-2.0);
+        assert!((c.distance - 1.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn corrupt_persisted_values_are_repaired() {
+        let c = OrbitCamera { target: [f32::NAN, 0.0, 0.0], distance: -1.0, pitch: 9.0, ..Default::default() };
+        assert!(c.view_proj(1.5).is_finite());
+        assert!(c.eye().is_finite());
+    }
+}

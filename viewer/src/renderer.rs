@@ -1,0 +1,335 @@
+//! The 3D renderer, shared by the window (through an egui paint callback) and the offscreen path
+//! (tests, `--render`). [`MeshRenderer::prepare`] uploads what changed; [`MeshRenderer::paint`]
+//! records the draws into a render pass whose colour/depth formats and sample count the renderer
+//! was created for.
+
+use std::sync::Arc;
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Mat4, Vec3};
+use wgpu::util::DeviceExt;
+
+/// Depth format of the 3D view (the window asks eframe for a 32-bit depth buffer: this format).
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Background of the 3D view (sRGB).
+pub const BACKGROUND: [u8; 3] = [38, 40, 46];
+/// Wireframe colour (sRGB) and opacity.
+pub const WIRE_COLOR: [f32; 4] = [0.05, 0.05, 0.07, 0.55];
+/// How far (in clip-space depth per w) wireframe lines are pulled towards the camera.
+pub const WIRE_DEPTH_PULL: f32 = 3e-5;
+
+/// The geometry of one frame and its colours. Identified by ids so that unchanged parts are not
+/// uploaded again: `mesh_id` covers the triangles and edges, `frame_id` positions and normals,
+/// `color_id` the colours.
+#[derive(Clone, Debug)]
+pub struct SceneFrame {
+    pub mesh_id: u64,
+    pub triangles: Arc<Vec<[u32; 3]>>,
+    pub edges: Arc<Vec<[u32; 2]>>,
+    pub frame_id: u64,
+    pub positions: Arc<Vec<[f32; 3]>>,
+    pub normals: Arc<Vec<[f32; 3]>>,
+    pub color_id: u64,
+    pub colors: Arc<Vec<[u8; 4]>>,
+}
+
+/// How to look at the scene.
+#[derive(Clone, Copy, Debug)]
+pub struct ViewParams {
+    pub view_proj: Mat4,
+    pub eye: Vec3,
+    /// Direction towards the light.
+    pub light_dir: Vec3,
+    pub wireframe: bool,
+}
+
+impl ViewParams {
+    /// The view of `camera` for a viewport of aspect `aspect`, lit by a light above and to the
+    /// left of the camera that moves with it.
+    pub fn from_camera(camera: &crate::camera::OrbitCamera, aspect: f32, wireframe: bool) -> ViewParams {
+        let (right, up) = camera.right_up();
+        let light_dir = (camera.back() * 0.85 + up * 0.4 - right * 0.25).normalize();
+        ViewParams { view_proj: camera.view_proj(aspect), eye: camera.eye(), light_dir, wireframe }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Uniforms {
+    view_proj: [[f32; 4]; 4],
+    eye: [f32; 4],
+    light_dir: [f32; 4],
+    wire_color: [f32; 4],
+    params: [f32; 4],
+}
+
+struct GpuMesh {
+    mesh_id: u64,
+    index_buf: wgpu::Buffer,
+    index_count: u32,
+    edge_buf: wgpu::Buffer,
+    edge_count: u32,
+    vertex_count: usize,
+    position_buf: wgpu::Buffer,
+    normal_buf: wgpu::Buffer,
+    color_buf: wgpu::Buffer,
+    frame_id: Option<u64>,
+    color_id: Option<u64>,
+}
+
+/// Pipelines and buffers of the 3D view.
+pub struct MeshRenderer {
+    mesh_pipeline: wgpu::RenderPipeline,
+    wire_pipeline: wgpu::RenderPipeline,
+    uniform_buf: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    srgb_target: bool,
+    mesh: Option<GpuMesh>,
+    wireframe: bool,
+}
+
+fn buffer(device: &wgpu::Device, label: &str, contents: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    // Never zero-sized: wgpu rejects binding empty vertex buffers.
+    let padded;
+    let contents = if contents.is_empty() {
+        padded = [0u8; 16];
+        &padded[..]
+    } else {
+        contents
+    };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents,
+        usage: usage | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+impl MeshRenderer {
+    /// Creates the pipelines for render passes with colour format `color_format`, depth format
+    /// [`DEPTH_FORMAT`] and `samples` samples per pixel.
+    pub fn new(device: &wgpu::Device, color_format: wgpu::TextureFormat, samples: u32) -> MeshRenderer {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("hymesh-viewer mesh shader"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("mesh.wgsl").into()),
+        });
+        let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("hymesh-viewer uniforms"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<Uniforms>() as u64),
+                },
+                count: None,
+            }],
+        });
+        let uniform_buf = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("hymesh-viewer uniforms"),
+            size: std::mem::size_of::<Uniforms>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("hymesh-viewer uniforms"),
+            layout: &bgl,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniform_buf.as_entire_binding() }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("hymesh-viewer"),
+            bind_group_layouts: &[Some(&bgl)],
+            immediate_size: 0,
+        });
+        let vec3_layout = |loc: u32| wgpu::VertexBufferLayout {
+            array_stride: 12,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: match loc {
+                0 => &[wgpu::VertexAttribute { format: wgpu::VertexFormat::Float32x3, offset: 0, shader_location: 0 }],
+                _ => &[wgpu::VertexAttribute { format: wgpu::VertexFormat::Float32x3, offset: 0, shader_location: 1 }],
+            },
+        };
+        let color_layout = wgpu::VertexBufferLayout {
+            array_stride: 4,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &[wgpu::VertexAttribute { format: wgpu::VertexFormat::Unorm8x4, offset: 0, shader_location: 2 }],
+        };
+        let multisample = wgpu::MultisampleState { count: samples.max(1), mask: !0, alpha_to_coverage_enabled: false };
+        let depth = |write: bool| wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(write),
+            depth_compare: Some(wgpu::CompareFunction::LessEqual),
+            stencil: wgpu::StencilState::default(),
+            bias: wgpu::DepthBiasState::default(),
+        };
+        let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("hymesh-viewer mesh"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_mesh"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                buffers: &[Some(vec3_layout(0)), Some(vec3_layout(1)), Some(color_layout)],
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(depth(true)),
+            multisample,
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_mesh"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: color_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let wire_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("hymesh-viewer wireframe"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_wire"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                buffers: &[Some(vec3_layout(0))],
+            },
+            primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::LineList, ..Default::default() },
+            depth_stencil: Some(depth(false)),
+            multisample,
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_wire"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: color_format,
+                    blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        MeshRenderer {
+            mesh_pipeline,
+            wire_pipeline,
+            uniform_buf,
+            bind_group,
+            srgb_target: color_format.is_srgb(),
+            mesh: None,
+            wireframe: false,
+        }
+    }
+
+    /// Uploads the view and whatever of `scene` changed since the last call.
+    pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &SceneFrame, view: &ViewParams) {
+        let u = Uniforms {
+            view_proj: view.view_proj.to_cols_array_2d(),
+            eye: view.eye.extend(1.0).to_array(),
+            light_dir: view.light_dir.extend(0.0).to_array(),
+            wire_color: WIRE_COLOR,
+            params: [self.srgb_target as u32 as f32, WIRE_DEPTH_PULL, 0.0, 0.0],
+        };
+        queue.write_buffer(&self.uniform_buf, 0, bytemuck::bytes_of(&u));
+        self.wireframe = view.wireframe;
+
+        let v = scene.positions.len();
+        let consistent = scene.normals.len() == v && scene.colors.len() == v;
+        if !consistent {
+            self.mesh = None;
+            return;
+        }
+        let rebuild = self.mesh.as_ref().is_none_or(|m| m.mesh_id != scene.mesh_id || m.vertex_count != v);
+        if rebuild {
+            let vb = wgpu::BufferUsages::VERTEX;
+            self.mesh = Some(GpuMesh {
+                mesh_id: scene.mesh_id,
+                index_buf: buffer(device, "hymesh-viewer triangles", bytemuck::cast_slice(&scene.triangles), wgpu::BufferUsages::INDEX),
+                index_count: (scene.triangles.len() * 3) as u32,
+                edge_buf: buffer(device, "hymesh-viewer edges", bytemuck::cast_slice(&scene.edges), wgpu::BufferUsages::INDEX),
+                edge_count: (scene.edges.len() * 2) as u32,
+                vertex_count: v,
+                position_buf: buffer(device, "hymesh-viewer positions", bytemuck::cast_slice(&scene.positions), vb),
+                normal_buf: buffer(device, "hymesh-viewer normals", bytemuck::cast_slice(&scene.normals), vb),
+                color_buf: buffer(device, "hymesh-viewer colours", bytemuck::cast_slice(&scene.colors), vb),
+                frame_id: Some(scene.frame_id),
+                color_id: Some(scene.color_id),
+            });
+            return;
+        }
+        let m = self.mesh.as_mut().expect("mesh present");
+        if m.frame_id != Some(scene.frame_id) && v > 0 {
+            queue.write_buffer(&m.position_buf, 0, bytemuck::cast_slice(&scene.positions));
+            queue.write_buffer(&m.normal_buf, 0, bytemuck::cast_slice(&scene.normals));
+            m.frame_id = Some(scene.frame_id);
+        }
+        if m.color_id != Some(scene.color_id) && v > 0 {
+            queue.write_buffer(&m.color_buf, 0, bytemuck::cast_slice(&scene.colors));
+            m.color_id = Some(scene.color_id);
+        }
+    }
+
+    /// Records the draws of the last prepared scene.
+    pub fn paint(&self, pass: &mut wgpu::RenderPass<'_>) {
+        let Some(m) = &self.mesh else { return };
+        if m.vertex_count == 0 {
+            return;
+        }
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.set_pipeline(&self.mesh_pipeline);
+        pass.set_vertex_buffer(0, m.position_buf.slice(..));
+        pass.set_vertex_buffer(1, m.normal_buf.slice(..));
+        pass.set_vertex_buffer(2, m.color_buf.slice(..));
+        pass.set_index_buffer(m.index_buf.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..m.index_count, 0, 0..1);
+        if self.wireframe && m.edge_count > 0 {
+            pass.set_pipeline(&self.wire_pipeline);
+            pass.set_vertex_buffer(0, m.position_buf.slice(..));
+            pass.set_index_buffer(m.edge_buf.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..m.edge_count, 0, 0..1);
+        }
+    }
+}
+
+/// The paint callback of the window's 3D view: carries this frame's scene to the renderer that
+/// lives in egui-wgpu's callback resources.
+pub struct ViewCallback {
+    pub scene: Option<SceneFrame>,
+    pub view: ViewParams,
+}
+
+impl egui_wgpu::CallbackTrait for ViewCallback {
+    fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        _screen: &egui_wgpu::ScreenDescriptor,
+        _encoder: &mut wgpu::CommandEncoder,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        if let Some(r) = resources.get_mut::<MeshRenderer>() {
+            match &self.scene {
+                Some(s) => r.prepare(device, queue, s, &self.view),
+                None => r.mesh = None,
+            }
+        }
+        Vec::new()
+    }
+
+    fn paint(
+        &self,
+        _info: egui::PaintCallbackInfo,
+        pass: &mut wgpu::RenderPass<'static>,
+        resources: &egui_wgpu::CallbackResources,
+    ) {
+        if let Some(r) = resources.get::<MeshRenderer>() {
+            r.paint(pass);
+        }
+    }
+}

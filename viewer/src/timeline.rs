@@ -1,0 +1,102 @@
+//! The timeline's geometry: which frame lies under a point of the strip or the plot, and the
+//! colours of the frame kinds. Pure functions, tested without a window.
+
+use egui::Color32;
+use hymesh::FrameKind;
+
+/// Colour of a frame kind on the strip and in the plot.
+pub fn kind_color(kind: FrameKind) -> Color32 {
+    match kind {
+        FrameKind::Key => Color32::from_rgb(240, 160, 40),
+        FrameKind::Octree => Color32::from_rgb(70, 140, 230),
+        FrameKind::Delta => Color32::from_rgb(90, 190, 110),
+    }
+}
+
+/// The frame under horizontal position `x` on a strip from `left` of width `width` showing
+/// `frame_count` equal cells; `None` outside the strip.
+pub fn frame_at(x: f32, left: f32, width: f32, frame_count: usize) -> Option<usize> {
+    if frame_count == 0 || !(width > 0.0) || !(x >= left && x <= left + width) {
+        return None;
+    }
+    let f = ((x - left) / width * frame_count as f32).floor() as usize;
+    Some(f.min(frame_count - 1))
+}
+
+/// Left and right edge of frame `f`'s cell on the strip.
+pub fn frame_span(f: usize, left: f32, width: f32, frame_count: usize) -> (f32, f32) {
+    let w = width / frame_count.max(1) as f32;
+    (left + f as f32 * w, left + (f + 1) as f32 * w)
+}
+
+/// The frame of plot x coordinate `x` (bars are centred on their frame index); `None` outside.
+pub fn frame_at_plot_x(x: f64, frame_count: usize) -> Option<usize> {
+    let f = x.round();
+    (x.is_finite() && f >= 0.0 && f < frame_count as f64 && (x - f).abs() <= 0.5).then_some(f as usize)
+}
+
+/// Runs of equal kind: `(first frame, end frame (exclusive), kind)`, to draw the strip with one
+/// rectangle per run instead of per frame.
+pub fn kind_runs(kinds: &[FrameKind]) -> Vec<(usize, usize, FrameKind)> {
+    let mut runs: Vec<(usize, usize, FrameKind)> = Vec::new();
+    for (f, &k) in kinds.iter().enumerate() {
+        match runs.last_mut() {
+            Some(r) if r.2 == k && r.1 == f => r.1 = f + 1,
+            _ => runs.push((f, f + 1, k)),
+        }
+    }
+    runs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hit_testing_maps_cells_to_frames() {
+        // 4 frames over [100, 500]: cells of 100 px.
+        assert_eq!(frame_at(100.0, 100.0, 400.0, 4), Some(0));
+        assert_eq!(frame_at(199.9, 100.0, 400.0, 4), Some(0));
+        assert_eq!(frame_at(200.0, 100.0, 400.0, 4), Some(1));
+        assert_eq!(frame_at(450.0, 100.0, 400.0, 4), Some(3));
+        assert_eq!(frame_at(500.0, 100.0, 400.0, 4), Some(3), "right edge belongs to the last frame");
+        assert_eq!(frame_at(99.0, 100.0, 400.0, 4), None);
+        assert_eq!(frame_at(501.0, 100.0, 400.0, 4), None);
+        assert_eq!(frame_at(f32::NAN, 100.0, 400.0, 4), None);
+        assert_eq!(frame_at(150.0, 100.0, 0.0, 4), None);
+        assert_eq!(frame_at(150.0, 100.0, 400.0, 0), None);
+    }
+
+    #[test]
+    fn cell_centres_hit_their_own_frame() {
+        for n in [1usize, 7, 400, 5000] {
+            for f in (0..n).step_by((n / 50).max(1)) {
+                let (a, b) = frame_span(f, 12.0, 997.0, n);
+                assert!(b > a);
+                assert_eq!(frame_at((a + b) / 2.0, 12.0, 997.0, n), Some(f), "n {n} f {f}");
+            }
+        }
+    }
+
+    #[test]
+    fn plot_coordinates_round_to_bars() {
+        assert_eq!(frame_at_plot_x(0.0, 10), Some(0));
+        assert_eq!(frame_at_plot_x(-0.4, 10), Some(0));
+        assert_eq!(frame_at_plot_x(3.6, 10), Some(4));
+        assert_eq!(frame_at_plot_x(9.4, 10), Some(9));
+        assert_eq!(frame_at_plot_x(9.6, 10), None);
+        assert_eq!(frame_at_plot_x(-0.6, 10), None);
+        assert_eq!(frame_at_plot_x(f64::NAN, 10), None);
+    }
+
+    #[test]
+    fn runs_cover_every_frame_once() {
+        use FrameKind::*;
+        let kinds = [Key, Octree, Octree, Delta, Key, Delta, Delta];
+        let runs = kind_runs(&kinds);
+        assert_eq!(runs, vec![(0, 1, Key), (1, 3, Octree), (3, 4, Delta), (4, 5, Key), (5, 7, Delta)]);
+        assert!(kind_runs(&[]).is_empty());
+        assert_ne!(kind_color(Key), kind_color(Octree));
+        assert_ne!(kind_color(Octree), kind_color(Delta));
+    }
+}
