@@ -23,7 +23,8 @@ pub trait Backend: Send {
     /// A short name for reports ("cpu", or the GPU adapter's name).
     fn name(&self) -> String;
     /// Called once per frame before the stages below, with the frame's reconstructed previous
-    /// positions and snapped originals (the GPU uploads them here).
+    /// positions and snapped originals (the GPU uploads them here). The stages below work on the
+    /// frame given by the last call.
     fn begin_frame(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]]);
     /// Normal-equation sums of every cell of one octree level.
     fn fit_level(&mut self, cells: &[CellGeom], order: &[u32], prev: &[[i32; 3]], orig: &[[i32; 3]]) -> Vec<[i64; SUMS]>;

@@ -16,7 +16,6 @@ use crate::rangecoder::RangeDecoder;
 struct State {
     next: usize,
     prev: Vec<[i32; 3]>,
-    intra: IntraModels,
     octree: OctreeModels,
     delta: DeltaModels,
 }
@@ -132,7 +131,6 @@ impl Decoder {
                 code_intra(&mut rd, &self.adj, v, step, None, &mut intra).map(|rec| State {
                     next: f + 1,
                     prev: rec,
-                    intra,
                     octree: OctreeModels::default(),
                     delta: DeltaModels::default(),
                 })

@@ -338,7 +338,44 @@ fn vec_steps(resid_step: i32) -> Vec<i32> {
     v
 }
 
+/// Encodes one key-frame interval. In hybrid mode the per-frame choice is greedy, and a greedy
+/// choice can cost more later (a delta frame's reconstruction is a noisier base for the next octree
+/// frame), so the interval is also coded octree-only and delta-only and the smallest of the three
+/// is kept: hybrid is never larger than either coder alone.
 fn encode_interval(ctx: &Ctx<'_>, frames: &[Vec<[i32; 3]>], backend: &mut dyn Backend, tick: &(dyn Fn() + Sync)) -> Vec<CodedFrame> {
+    let size = |c: &Vec<CodedFrame>| c.iter().map(|f| f.payload.len() + 6).sum::<usize>();
+    if ctx.opts.mode != Mode::Hybrid || frames.len() < 2 {
+        return encode_interval_mode(ctx, ctx.opts.mode, frames, backend, tick);
+    }
+    let noop = || {};
+    let candidates: Vec<Vec<CodedFrame>> = if backend.name() == "cpu" {
+        let (h, (o, d)) = rayon::join(
+            || encode_interval_mode(ctx, Mode::Hybrid, frames, &mut CpuBackend::default(), tick),
+            || {
+                rayon::join(
+                    || encode_interval_mode(ctx, Mode::Octree, frames, &mut CpuBackend::default(), &noop),
+                    || encode_interval_mode(ctx, Mode::Delta, frames, &mut CpuBackend::default(), &noop),
+                )
+            },
+        );
+        vec![h, o, d]
+    } else {
+        vec![
+            encode_interval_mode(ctx, Mode::Hybrid, frames, backend, tick),
+            encode_interval_mode(ctx, Mode::Octree, frames, backend, &noop),
+            encode_interval_mode(ctx, Mode::Delta, frames, backend, &noop),
+        ]
+    };
+    candidates.into_iter().min_by_key(size).unwrap()
+}
+
+fn encode_interval_mode(
+    ctx: &Ctx<'_>,
+    mode: Mode,
+    frames: &[Vec<[i32; 3]>],
+    backend: &mut dyn Backend,
+    tick: &(dyn Fn() + Sync),
+) -> Vec<CodedFrame> {
     let mut models = Models::default();
     let step = ctx.lattice.intra_step();
     let mut out: Vec<CodedFrame> = Vec::with_capacity(frames.len());
@@ -356,7 +393,7 @@ fn encode_interval(ctx: &Ctx<'_>, frames: &[Vec<[i32; 3]>], backend: &mut dyn Ba
     tick();
     for orig in &frames[1..] {
         let prev = &out.last().unwrap().rec;
-        let mode = ctx.opts.mode;
+        backend.begin_frame(prev, orig);
         let octree = (mode != Mode::Delta).then(|| best_octree(ctx, prev, orig, &models.octree, backend));
         let delta = (mode != Mode::Octree).then(|| {
             let (min, range) = delta_range(prev, orig);

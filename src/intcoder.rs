@@ -99,10 +99,6 @@ impl BitTree {
         BitTree { bits, nodes: vec![Prob::default(); 1 << m] }
     }
 
-    pub fn bits(&self) -> u32 {
-        self.bits
-    }
-
     pub fn code<B: BitIo>(&mut self, io: &mut B, value: u32) -> u32 {
         let m = self.bits.min(Self::MODELLED);
         let raw = self.bits - m;

@@ -172,9 +172,6 @@ pub fn code_octree<B: BitIo>(
     let mut cells = vec![root_cell(prev)];
     let mut order: Vec<u32> = (0..n as u32).collect();
     let mut depth = 0u32;
-    if let Some(e) = enc.as_mut() {
-        e.backend.begin_frame(prev, e.orig);
-    }
     while !cells.is_empty() {
         stats.depth = depth;
         stats.cells += cells.len() as u32;

@@ -136,14 +136,6 @@ impl RangeEncoder {
         self.out
     }
 
-    /// Bytes written so far (a lower bound on the final size).
-    pub fn len(&self) -> usize {
-        self.out.len() + self.cache_size as usize
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
 }
 
 /// Reads bits written by [`RangeEncoder`].
@@ -216,8 +208,8 @@ impl<'a> RangeDecoder<'a> {
         v
     }
 
-    /// How many bytes were read past the end of the input (implicit zeros). A correctly coded
-    /// payload overruns by at most 4 + the number of trailing zero bytes the encoder dropped.
+    /// How many bytes were read past the end of the input (implicit zeros).
+    #[cfg(test)]
     pub fn overrun(&self) -> usize {
         self.overrun
     }

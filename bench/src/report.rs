@@ -9,8 +9,18 @@ use hymesh_bench::{MESHOPT_LEVEL, ZSTD_LEVEL};
 /// The paper's compression ratios: (delta only, hybrid, delta frames in the hybrid %), per threshold.
 fn paper_values(seq: &str, pct: f64) -> Option<(u32, u32, Option<u32>)> {
     let (ps, delta, hybrid, dshare): (&[f64], [u32; 6], [u32; 6], [Option<u32>; 6]) = match seq {
-        "chicken" => (paper_thresholds(seq), [21, 26, 28, 30, 33, 35], [29, 47, 60, 77, 112, 153], [Some(36), Some(22), Some(15), Some(12), None, None]),
-        "dance" => (paper_thresholds(seq), [10, 15, 18, 19, 21, 23], [17, 28, 37, 48, 62, 72], [Some(9), Some(8), Some(5), Some(3), None, None]),
+        "chicken" => (
+            paper_thresholds(seq),
+            [21, 26, 28, 30, 33, 35],
+            [29, 47, 60, 77, 112, 153],
+            [Some(36), Some(22), Some(15), Some(12), None, None],
+        ),
+        "dance" => (
+            paper_thresholds(seq),
+            [10, 15, 18, 19, 21, 23],
+            [17, 28, 37, 48, 62, 72],
+            [Some(9), Some(8), Some(5), Some(3), None, None],
+        ),
         _ => return None,
     };
     let i = ps.iter().position(|&p| p == pct)?;
@@ -67,11 +77,16 @@ fn sci(x: f64) -> String {
 }
 
 fn row_of<'a>(rows: &[&'a Row], system: &str, pct: f64) -> Option<&'a Row> {
-    rows.iter().copied().find(|r| r.system == system && r.pct == pct)
+    rows.iter()
+        .copied()
+        .find(|r| r.system == system && r.pct == pct)
 }
 
 fn best<'a>(rows: &[&'a Row], pct: f64, hymesh: bool) -> Option<&'a Row> {
-    rows.iter().copied().filter(|r| r.pct == pct && r.is_hymesh == hymesh).min_by_key(|r| r.bytes)
+    rows.iter()
+        .copied()
+        .filter(|r| r.pct == pct && r.is_hymesh == hymesh)
+        .min_by_key(|r| r.bytes)
 }
 
 fn provenance(res: &Results) -> String {
@@ -115,7 +130,9 @@ pub fn markdown(res: &Results) -> String {
         let mut behind = Vec::new();
         let mut ahead = Vec::new();
         for &p in &pcts {
-            let (Some(h), Some(pe)) = (best(&rows, p, true), best(&rows, p, false)) else { continue };
+            let (Some(h), Some(pe)) = (best(&rows, p, true), best(&rows, p, false)) else {
+                continue;
+            };
             if pe.bytes < h.bytes {
                 behind.push(format!(
                     "{}: {} {} B vs {} {} B, hymesh {:.1} % larger ({:.2}x)",
@@ -128,15 +145,28 @@ pub fn markdown(res: &Results) -> String {
                     h.bytes as f64 / pe.bytes as f64
                 ));
             } else {
-                ahead.push(format!("{} ({:.2}x smaller than {})", pct_s(p), pe.bytes as f64 / h.bytes as f64, pe.system));
+                ahead.push(format!(
+                    "{} ({:.2}x smaller than {})",
+                    pct_s(p),
+                    pe.bytes as f64 / h.bytes as f64,
+                    pe.system
+                ));
             }
         }
         let _ = writeln!(s, "- **{}**:", sq.name);
         if behind.is_empty() {
-            let _ = writeln!(s, "  - size: hymesh is ahead of every peer at every threshold measured.");
+            let _ = writeln!(
+                s,
+                "  - size: hymesh is ahead of every peer at every threshold measured."
+            );
         } else {
             any_behind = true;
-            let _ = writeln!(s, "  - size, behind at {} of {} thresholds:", behind.len(), pcts.len());
+            let _ = writeln!(
+                s,
+                "  - size, behind at {} of {} thresholds:",
+                behind.len(),
+                pcts.len()
+            );
             for b in &behind {
                 let _ = writeln!(s, "    - {b}");
             }
@@ -145,10 +175,18 @@ pub fn markdown(res: &Results) -> String {
             let _ = writeln!(s, "  - size, ahead at: {}", ahead.join("; "));
         }
         // Speed at the finest production threshold measured.
-        if let Some(&p) = pcts.iter().find(|&&p| PRODUCTION.contains(&p)).or(pcts.first()) {
+        if let Some(&p) = pcts
+            .iter()
+            .find(|&&p| PRODUCTION.contains(&p))
+            .or(pcts.first())
+        {
             if let Some(h) = row_of(&rows, "hymesh hybrid", p) {
-                let peers: Vec<&&Row> = rows.iter().filter(|r| !r.is_hymesh && r.pct == p).collect();
-                if let Some(fe) = peers.iter().max_by(|a, b| a.encode_vfps.total_cmp(&b.encode_vfps)) {
+                let peers: Vec<&&Row> =
+                    rows.iter().filter(|r| !r.is_hymesh && r.pct == p).collect();
+                if let Some(fe) = peers
+                    .iter()
+                    .max_by(|a, b| a.encode_vfps.total_cmp(&b.encode_vfps))
+                {
                     let _ = writeln!(
                         s,
                         "  - speed at {}: hymesh hybrid encodes {} M vertex-frames/s, {} {} ({:.1}x); decodes {} M/s",
@@ -160,7 +198,10 @@ pub fn markdown(res: &Results) -> String {
                         mvfs(h.decode_vfps),
                     );
                 }
-                if let Some(fd) = peers.iter().max_by(|a, b| a.decode_vfps.total_cmp(&b.decode_vfps)) {
+                if let Some(fd) = peers
+                    .iter()
+                    .max_by(|a, b| a.decode_vfps.total_cmp(&b.decode_vfps))
+                {
                     let _ = writeln!(
                         s,
                         "    against {} {} M/s ({:.1}x); the memory-bandwidth bound is {} M/s (hymesh at {:.1} %).",
@@ -175,7 +216,10 @@ pub fn markdown(res: &Results) -> String {
         }
     }
     if !any_behind {
-        let _ = writeln!(s, "\nhymesh is smaller than every peer at every threshold measured.");
+        let _ = writeln!(
+            s,
+            "\nhymesh is smaller than every peer at every threshold measured."
+        );
     }
     let _ = writeln!(s);
 
@@ -189,9 +233,21 @@ pub fn markdown(res: &Results) -> String {
              within its bound T (and every decoded triangle list is the original).\n"
         );
     } else {
-        let _ = writeln!(s, "**{} rows exceed their bound or did not decode to the original mesh:**\n", bad.len());
+        let _ = writeln!(
+            s,
+            "**{} rows exceed their bound or did not decode to the original mesh:**\n",
+            bad.len()
+        );
         for r in &bad {
-            let _ = writeln!(s, "- **{} {} at {}**: max error / T = {:.6}; {}", r.sequence, r.system, pct_s(r.pct), r.max_over_t, r.note);
+            let _ = writeln!(
+                s,
+                "- **{} {} at {}**: max error / T = {:.6}; {}",
+                r.sequence,
+                r.system,
+                pct_s(r.pct),
+                r.max_over_t,
+                r.note
+            );
         }
         let _ = writeln!(s);
     }
@@ -269,8 +325,15 @@ pub fn markdown(res: &Results) -> String {
         pcts.sort_by(f64::total_cmp);
         pcts.dedup();
         if sq.paper {
-            let (td, th) = if sq.name == "chicken" { ("III", "VII") } else { ("IV", "VIII") };
-            let _ = writeln!(s, "### hymesh beside the paper (compression ratio 12·V·F / bytes)\n");
+            let (td, th) = if sq.name == "chicken" {
+                ("III", "VII")
+            } else {
+                ("IV", "VIII")
+            };
+            let _ = writeln!(
+                s,
+                "### hymesh beside the paper (compression ratio 12·V·F / bytes)\n"
+            );
             let _ = writeln!(
                 s,
                 "| p | hymesh hybrid | paper hybrid (Table {th}) | hymesh delta | paper delta (Table {td}) | hymesh octree | \
@@ -278,9 +341,11 @@ pub fn markdown(res: &Results) -> String {
             );
             let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
             for &p in paper_thresholds(&sq.name) {
-                let (Some(h), Some(d), Some(o)) =
-                    (row_of(&rows, "hymesh hybrid", p), row_of(&rows, "hymesh delta", p), row_of(&rows, "hymesh octree", p))
-                else {
+                let (Some(h), Some(d), Some(o)) = (
+                    row_of(&rows, "hymesh hybrid", p),
+                    row_of(&rows, "hymesh delta", p),
+                    row_of(&rows, "hymesh octree", p),
+                ) else {
                     continue;
                 };
                 let (pd, ph, pv) = paper_values(&sq.name, p).unwrap_or((0, 0, None));
@@ -308,14 +373,20 @@ pub fn markdown(res: &Results) -> String {
             s,
             "| p | T | system | bytes | ratio | bpvf | max err / T | RMS | KG | encode M vf/s | decode M vf/s | decode / bw bound | |"
         );
-        let _ = writeln!(s, "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|");
+        let _ = writeln!(
+            s,
+            "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"
+        );
         for &p in &pcts {
             let best_peer = best(&rows, p, false).map(|r| r.bytes);
             for r in rows.iter().filter(|r| r.pct == p) {
                 let mark = if r.violation {
                     "**BOUND VIOLATED**".to_string()
                 } else if r.is_hymesh && best_peer.is_some_and(|b| r.bytes > b) {
-                    format!("behind best peer by {:.1} %", 100.0 * (r.bytes as f64 / best_peer.unwrap() as f64 - 1.0))
+                    format!(
+                        "behind best peer by {:.1} %",
+                        100.0 * (r.bytes as f64 / best_peer.unwrap() as f64 - 1.0)
+                    )
                 } else {
                     String::new()
                 };
@@ -352,8 +423,16 @@ pub fn markdown(res: &Results) -> String {
                 paper_framewise(&sq.name).map_or(String::new(), |p| format!(" (paper: {p})"))
             );
         }
-        let _ = writeln!(s, "![rate-distortion, {0}](docs/bench-rd-{0}.png)\n", sq.name);
-        let _ = writeln!(s, "![frame-wise octree vs delta, {0}](docs/bench-frames-{0}.png)\n", sq.name);
+        let _ = writeln!(
+            s,
+            "![rate-distortion, {0}](docs/bench-rd-{0}.png)\n",
+            sq.name
+        );
+        let _ = writeln!(
+            s,
+            "![frame-wise octree vs delta, {0}](docs/bench-frames-{0}.png)\n",
+            sq.name
+        );
     }
     s
 }

@@ -39,6 +39,10 @@ pub struct Launch {
     pub wireframe: Option<bool>,
     pub highlight: Option<f32>,
     pub colormap: Option<ColorMap>,
+    /// Neither read nor write the saved settings (screenshot runs).
+    pub no_persist: bool,
+    /// Samples per pixel of the window; must be what eframe was given as `multisampling`.
+    pub msaa: u32,
 }
 
 struct Document {
@@ -107,13 +111,14 @@ pub struct ViewerApp {
     ui_fps: f64,
     screenshot: Option<Screenshot>,
     notify: Arc<dyn Fn() + Send + Sync>,
+    persist: bool,
 }
 
 impl ViewerApp {
     /// Creates the app: installs the renderer in egui-wgpu's callback resources and opens what
     /// the command line names.
     pub fn new(cc: &eframe::CreationContext<'_>, launch: Launch) -> ViewerApp {
-        let mut settings = Settings::from_storage(cc.storage);
+        let mut settings = if launch.no_persist { Settings::default() } else { Settings::from_storage(cc.storage) };
         if let Some(w) = launch.wireframe {
             settings.wireframe = w;
         }
@@ -125,7 +130,7 @@ impl ViewerApp {
             settings.colormap = m;
         }
         let has_renderer = if let Some(rs) = &cc.wgpu_render_state {
-            let r = MeshRenderer::new(&rs.device, rs.target_format, MSAA_SAMPLES as u32);
+            let r = MeshRenderer::new(&rs.device, rs.target_format, launch.msaa.max(1));
             rs.renderer.write().callback_resources.insert(r);
             true
         } else {
@@ -158,6 +163,7 @@ impl ViewerApp {
                 done: Arc::new(Mutex::new(None)),
             }),
             notify: Arc::new(move || ctx.request_repaint()),
+            persist: !launch.no_persist,
         };
         if let Some(p) = &launch.stream {
             app.open_stream(p);
@@ -265,7 +271,7 @@ impl ViewerApp {
     }
 
     fn handle_dropped_files(&mut self, ctx: &egui::Context) {
-        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().filter_map(|f| f.path.clone()).collect());
+        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).collect());
         for p in dropped {
             if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("hym")) {
                 self.open_stream(&p);
@@ -412,13 +418,22 @@ impl ViewerApp {
             Original::Failed { path, error } => {
                 ui.colored_label(Color32::from_rgb(255, 110, 100), format!("original {}: {error}", path.display()));
             }
-            Original::Loaded { .. } => {
-                if let Err(e) = self.matching_original() {
-                    if !e.is_empty() {
-                        ui.colored_label(Color32::from_rgb(255, 110, 100), e);
-                    }
+            Original::Loaded { path, anim, .. } => match self.matching_original() {
+                Err(e) if !e.is_empty() => {
+                    ui.colored_label(Color32::from_rgb(255, 110, 100), format!("original {}: {e}", path.display()));
                 }
-            }
+                _ => {
+                    ui.label(
+                        egui::RichText::new(format!(
+                            "original {}: {} vertices × {} frames",
+                            path.display(),
+                            anim.vertex_count(),
+                            anim.frame_count()
+                        ))
+                        .weak(),
+                    );
+                }
+            },
             Original::None => {}
         }
     }
@@ -427,21 +442,21 @@ impl ViewerApp {
         let keys = self.doc.as_ref().map(|d| d.info.keys.clone()).unwrap_or_default();
         let n = self.playback.frame_count();
         ui.horizontal(|ui| {
-            if ui.button("⏮").on_hover_text("previous key frame (Page Up)").clicked() {
+            if ui.button("|<").on_hover_text("previous key frame (Page Up)").clicked() {
                 let f = prev_key(&keys, self.playback.frame());
                 self.seek(f);
             }
-            if ui.button("◀").on_hover_text("step back (←)").clicked() {
+            if ui.button("<").on_hover_text("step back (←)").clicked() {
                 self.playback.step(-1);
             }
-            let label = if self.playback.playing { "⏸" } else { "▶" };
+            let label = if self.playback.playing { "Pause" } else { " Play " };
             if ui.button(label).on_hover_text("play / pause (Space)").clicked() {
                 self.playback.toggle();
             }
-            if ui.button("▶|").on_hover_text("step forward (→)").clicked() {
+            if ui.button(">").on_hover_text("step forward (→)").clicked() {
                 self.playback.step(1);
             }
-            if ui.button("⏭").on_hover_text("next key frame (Page Down)").clicked() {
+            if ui.button(">|").on_hover_text("next key frame (Page Down)").clicked() {
                 let f = next_key(&keys, self.playback.frame());
                 self.seek(f);
             }
@@ -471,6 +486,7 @@ impl ViewerApp {
 
     fn timeline(&mut self, ui: &mut egui::Ui) {
         let Some(doc) = &self.doc else { return };
+        let mut seek_to = None;
         let n = doc.info.frame_count();
         let current = self.playback.frame();
         let kinds: Vec<FrameKind> = doc.info.frames.iter().map(|e| e.kind).collect();
@@ -496,9 +512,7 @@ impl ViewerApp {
         p.line_segment([egui::pos2(xc, rect.top()), egui::pos2(xc, rect.bottom())], Stroke::new(2.0, Color32::WHITE));
         if let Some(pos) = resp.interact_pointer_pos() {
             if resp.clicked() || resp.dragged() {
-                if let Some(f) = frame_at(pos.x, strip.left(), strip.width(), n) {
-                    self.seek(f);
-                }
+                seek_to = frame_at(pos.x, strip.left(), strip.width(), n);
             }
         }
         if let Some(pos) = resp.hover_pos() {
@@ -516,7 +530,7 @@ impl ViewerApp {
                 FrameKind::Octree => 1,
                 FrameKind::Delta => 2,
             };
-            bars[i].push(egui_plot::Bar::new(f as f64, e.len as f64).width(1.0).stroke(Stroke::NONE));
+            bars[i].push(egui_plot::Bar::new(f as f64, e.len as f64).width(1.0).stroke(Stroke::NONE).fill(kind_color(e.kind)));
         }
         let [key, oct, del] = bars;
         let resp = egui_plot::Plot::new("bytes per frame")
@@ -541,9 +555,10 @@ impl ViewerApp {
                 pu.pointer_coordinate()
             });
         if resp.response.clicked() || resp.response.dragged() {
-            if let Some(f) = resp.inner.and_then(|p| frame_at_plot_x(p.x, n)) {
-                self.seek(f);
-            }
+            seek_to = resp.inner.and_then(|p| frame_at_plot_x(p.x, n)).or(seek_to);
+        }
+        if let Some(f) = seek_to {
+            self.seek(f);
         }
     }
 
@@ -569,7 +584,12 @@ impl ViewerApp {
                     ui.label(format!("{}  (key {k}, octree {o}, delta {d})", i.frame_count()));
                     ui.end_row();
                     ui.label("frame rate");
-                    ui.label(format!("{:.2} fps{}", i.frame_rate(), if i.header.frame_rate.is_none() { " (assumed)" } else { "" }));
+                    match i.header.frame_rate {
+                        Some(r) if (r as f64 - i.frame_rate()).abs() < 1e-6 => ui.label(format!("{r:.2} fps")),
+                        Some(r) => ui.label(format!("{:.0} fps (stream says {r:.2}: not a playback rate)", i.frame_rate()))
+                            .on_hover_text("PC2 caches store the sample interval in frames, which the stream keeps as 1/interval"),
+                        None => ui.label(format!("{:.0} fps (assumed)", i.frame_rate())),
+                    };
                     ui.end_row();
                     ui.label("threshold T");
                     ui.label(format!("{}  ({:.3} % of extent)", format_distance(i.threshold()), i.threshold_percent()));
@@ -700,7 +720,9 @@ impl ViewerApp {
             self.frame_pending = true;
         }
         if self.frame_pending {
-            if let Some((c, r)) = self.shown.as_ref().and_then(|f| crate::mesh::bounding_sphere(&f.positions)) {
+            // Frame the frame under the playhead (not a stale one still on screen while it decodes).
+            let current = self.shown.as_ref().filter(|f| self.playback.playing || f.index == self.playback.frame());
+            if let Some((c, r)) = current.and_then(|f| crate::mesh::bounding_sphere(&f.positions)) {
                 self.settings.camera.frame(c, r, aspect);
                 self.frame_pending = false;
             }
@@ -838,7 +860,7 @@ impl eframe::App for ViewerApp {
 
         if ctx.input(|i| !i.raw.hovered_files.is_empty()) {
             let r = ctx.content_rect();
-            ctx.layer_painter(egui::LayerId::new(egui::Order::Foreground, egui::Id::new("drop")))
+            ctx.layer_painter(egui::LayerId::new(egui::Order::Foreground, egui::Id::unique("hymesh-viewer drop overlay")))
                 .rect_filled(r, 0.0, Color32::from_black_alpha(140));
         }
 
@@ -849,7 +871,9 @@ impl eframe::App for ViewerApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        self.settings.save(storage);
+        if self.persist {
+            self.settings.save(storage);
+        }
     }
 
     fn on_exit(&mut self) {

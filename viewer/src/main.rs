@@ -1,1 +1,164 @@
-fn main() {}
+//! hymesh-viewer: plays back `.hym` streams, with error heatmaps against the original.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use clap::{Parser, ValueEnum};
+use hymesh_viewer::app::{Launch, ViewerApp, DEPTH_BITS, MSAA_SAMPLES};
+use hymesh_viewer::camera::OrbitCamera;
+use hymesh_viewer::colormap::ColorMap;
+use hymesh_viewer::offscreen::{render, Headless};
+use hymesh_viewer::renderer::ViewParams;
+use hymesh_viewer::scene::{frame_colors, scene_frame, ColorOptions};
+use hymesh_viewer::stream::StreamInfo;
+use hymesh_viewer::worker::DecodedFrame;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum MapArg {
+    Viridis,
+    Turbo,
+}
+
+impl From<MapArg> for ColorMap {
+    fn from(m: MapArg) -> ColorMap {
+        match m {
+            MapArg::Viridis => ColorMap::Viridis,
+            MapArg::Turbo => ColorMap::Turbo,
+        }
+    }
+}
+
+/// Plays back hymesh `.hym` streams; with the original loaded, colours every vertex by its error.
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Args {
+    /// The `.hym` stream to open.
+    stream: Option<PathBuf>,
+    /// The original animation, for the error heatmap: a `.pc2` (NAME.obj beside it), an `.obj`
+    /// folder, or an `.obj`.
+    #[arg(long)]
+    original: Option<PathBuf>,
+    /// Triangle list of a `.pc2` original when it is not NAME.obj beside it.
+    #[arg(long)]
+    mesh: Option<PathBuf>,
+    /// Frame to start on.
+    #[arg(long)]
+    frame: Option<usize>,
+    /// Start playing.
+    #[arg(long)]
+    play: bool,
+    /// Draw the wireframe overlay.
+    #[arg(long)]
+    wireframe: bool,
+    /// Highlight vertices above this fraction of T.
+    #[arg(long, value_name = "FRACTION")]
+    highlight: Option<f32>,
+    /// Colour map of the heatmap.
+    #[arg(long, value_enum)]
+    colormap: Option<MapArg>,
+    /// Open the window, wait until the frame is shown (and `--delay` seconds), save a screenshot
+    /// of the whole window as PNG, and quit.
+    #[arg(long, value_name = "PNG")]
+    screenshot: Option<PathBuf>,
+    /// Seconds to run before `--screenshot` (playing, with `--play`).
+    #[arg(long, default_value_t = 0.0)]
+    delay: f64,
+    /// Render the frame without a window (offscreen, same renderer) to this PNG, and quit.
+    #[arg(long, value_name = "PNG")]
+    render: Option<PathBuf>,
+    /// Size of `--render` images (and of the window).
+    #[arg(long, default_value_t = 1280)]
+    width: u32,
+    #[arg(long, default_value_t = 800)]
+    height: u32,
+    /// Samples per pixel in the window (1 or 4).
+    #[arg(long, default_value_t = MSAA_SAMPLES as u32)]
+    msaa: u32,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    if let Some(out) = &args.render {
+        return match render_headless(&args, out) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("hymesh-viewer: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
+    let launch = Launch {
+        stream: args.stream.clone(),
+        original: args.original.clone(),
+        mesh: args.mesh.clone(),
+        frame: args.frame,
+        play: args.play,
+        screenshot: args.screenshot.clone(),
+        screenshot_delay: args.delay,
+        wireframe: args.wireframe.then_some(true),
+        highlight: args.highlight,
+        colormap: args.colormap.map(Into::into),
+        // A screenshot run must not disturb the user's saved settings.
+        no_persist: args.screenshot.is_some(),
+        msaa: if args.msaa >= 4 { 4 } else { 1 },
+    };
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("hymesh viewer")
+            .with_inner_size([args.width as f32, args.height as f32])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        multisampling: launch.msaa as u16,
+        depth_buffer: DEPTH_BITS,
+        persist_window: args.screenshot.is_none(),
+        ..Default::default()
+    };
+    let r = eframe::run_native(
+        "hymesh-viewer",
+        options,
+        Box::new(move |cc| Ok(Box::new(ViewerApp::new(cc, launch)))),
+    );
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hymesh-viewer: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// `--render`: decode the frame, colour it, render it offscreen, save it.
+fn render_headless(args: &Args, out: &std::path::Path) -> Result<(), String> {
+    let path = args.stream.as_ref().ok_or("--render needs a stream")?;
+    let mut dec = hymesh::Decoder::open(path).map_err(|e| e.to_string())?;
+    let info = StreamInfo::from_decoder(&dec, Some(path.clone()));
+    let f = args.frame.unwrap_or(0).min(info.frame_count() - 1);
+    let positions = dec.decode_frame(f).map_err(|e| e.to_string())?;
+    let normals = hymesh_viewer::mesh::vertex_normals(&positions, &info.triangles);
+    let frame = DecodedFrame { index: f, positions: Arc::new(positions), normals: Arc::new(normals), decode_seconds: 0.0 };
+    let original = match &args.original {
+        Some(p) => Some(hymesh::io::read_animation(p, args.mesh.as_deref()).map_err(|e| e.to_string())?),
+        None => None,
+    };
+    let opts = ColorOptions {
+        heatmap: true,
+        map: args.colormap.map(Into::into).unwrap_or_default(),
+        highlight: args.highlight.is_some(),
+        highlight_fraction: args.highlight.unwrap_or(1.0),
+    };
+    let orig_frame = original.as_ref().and_then(|a| a.frames.get(f)).map(Vec::as_slice);
+    let (colors, summary) = frame_colors(&frame.positions, orig_frame, info.threshold(), &opts);
+    if let Some(s) = summary {
+        eprintln!("frame {f}: max error {:.6e}, RMS {:.6e}, T {:.6e}", s.max, s.rms, info.threshold());
+    }
+    let scene = scene_frame(&info, 1, &frame, 1, Arc::new(colors));
+    let aspect = args.width as f32 / args.height as f32;
+    let mut cam = OrbitCamera::default();
+    let (c, r) = hymesh_viewer::mesh::bounding_sphere(&frame.positions).ok_or("empty frame")?;
+    cam.frame(c, r, aspect);
+    let h = Headless::new()?;
+    eprintln!("rendering on {} ({:?})", h.adapter_info.name, h.adapter_info.backend);
+    let img = render(&h, &scene, &ViewParams::from_camera(&cam, aspect, args.wireframe), args.width, args.height);
+    img.save_png(out)
+}

@@ -76,7 +76,7 @@ mod tests {
         }
         // Move vertex 3 and the normals change with it.
         let mut q = p;
-        q[3] = [0.0, 0.0, 5.0];
+        q[3] = [0.5, 0.5, 1.0];
         assert_ne!(vertex_normals(&q, &t)[1], n[1]);
     }
 

@@ -25,6 +25,7 @@ impl Headless {
             power_preference: wgpu::PowerPreference::default(),
             force_fallback_adapter: false,
             compatible_surface: None,
+            apply_limit_buckets: false,
         }))
         .map_err(|e| format!("no wgpu adapter: {e}"))?;
         let adapter_info = adapter.get_info();
@@ -133,7 +134,7 @@ pub fn render(h: &Headless, scene: &SceneFrame, view: &ViewParams, width: u32, h
     let slice = readback.slice(..);
     slice.map_async(wgpu::MapMode::Read, |r| r.expect("map readback buffer"));
     device.poll(wgpu::PollType::Wait { submission_index: None, timeout: None }).expect("wait for the GPU");
-    let data = slice.get_mapped_range();
+    let data = slice.get_mapped_range().expect("read the mapped readback buffer");
     let mut rgba = Vec::with_capacity((row * height) as usize);
     for r in data.chunks(padded as usize) {
         rgba.extend_from_slice(&r[..row as usize]);

@@ -9,6 +9,11 @@ use hymesh::{Decoder, FrameEntry, FrameKind, Header};
 
 use crate::mesh::unique_edges;
 
+/// Playback rate of streams that carry none.
+pub const DEFAULT_FPS: f64 = 30.0;
+/// Stream rates below this are taken as not meant for playback.
+pub const MIN_PLAYBACK_FPS: f64 = 2.0;
+
 #[derive(Clone, Debug)]
 pub struct StreamInfo {
     pub path: Option<PathBuf>,
@@ -63,11 +68,13 @@ impl StreamInfo {
         }
     }
 
-    /// Frames per second: the stream's own rate, or 30 when it has none.
+    /// Frames per second for playback: the stream's own rate, or [`DEFAULT_FPS`] when it has none
+    /// or one below [`MIN_PLAYBACK_FPS`]. (A PC2 cache stores its sample interval in frames, which
+    /// arrives here as a "rate" of 1 for every-frame caches: not a playback rate.)
     pub fn frame_rate(&self) -> f64 {
         match self.header.frame_rate {
-            Some(r) if r.is_finite() && r > 0.0 => r as f64,
-            _ => 30.0,
+            Some(r) if r.is_finite() && r as f64 >= MIN_PLAYBACK_FPS => r as f64,
+            _ => DEFAULT_FPS,
         }
     }
 
@@ -127,6 +134,11 @@ mod tests {
         let (k, o, d) = info.kind_counts();
         assert_eq!((k, k + o + d), (3, 12));
         assert_eq!(info.edges.len(), 5);
-        assert_eq!(info.frame_rate(), 30.0);
+        assert_eq!(info.frame_rate(), DEFAULT_FPS);
+        let mut i2 = info.clone();
+        i2.header.frame_rate = Some(24.0);
+        assert_eq!(i2.frame_rate(), 24.0);
+        i2.header.frame_rate = Some(1.0);
+        assert_eq!(i2.frame_rate(), DEFAULT_FPS);
     }
 }

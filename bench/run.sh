@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# THE benchmark command: installs the peers, builds in release, measures hymesh and every peer on every
+# sequence in ../shared/data (and any sequence given), and writes BENCHMARKS.md and docs/bench-*.png.
+#
+#   bash bench/run.sh [--quick] [--device cpu|gpu|auto] [--no-draco] [EXTRA.pc2|EXTRA_DIR/ ...]
+#
+# Every option is passed to hymesh-bench (see `hymesh-bench --help`). Takes about 15-20 minutes on a
+# 2-core machine; --quick (two production thresholds and the frame-wise one) about 2.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PY="${PYTHON:-python3}"
+# Peers, pinned.
+DRACOPY_VERSION=2.2.0
+MATPLOTLIB_VERSION=3.10.8
+if ! "$PY" -c "import importlib.metadata as m, sys; sys.exit(not (m.version('DracoPy') == '$DRACOPY_VERSION' and m.version('matplotlib') == '$MATPLOTLIB_VERSION'))" 2>/dev/null; then
+  echo "run.sh: installing DracoPy==$DRACOPY_VERSION matplotlib==$MATPLOTLIB_VERSION" >&2
+  "$PY" -m pip install --quiet --disable-pip-version-check "DracoPy==$DRACOPY_VERSION" "matplotlib==$MATPLOTLIB_VERSION"
+fi
+
+FEATURES=()
+for a in "$@"; do
+  case "$a" in
+    gpu|auto|--device=gpu|--device=auto) FEATURES=(--features gpu) ;;
+  esac
+done
+cargo build --release -p hymesh-bench "${FEATURES[@]}"
+
+BIN="${CARGO_TARGET_DIR:-target}/release/hymesh-bench"
+"$BIN" --python "$PY" --command-line "bash bench/run.sh${*:+ $*}" "$@"
+"$PY" bench/plot.py bench/out/results.json docs
+echo "run.sh: wrote BENCHMARKS.md and docs/bench-*.png" >&2
