@@ -27,7 +27,13 @@ pub trait Backend: Send {
     /// frame given by the last call.
     fn begin_frame(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]]);
     /// Normal-equation sums of every cell of one octree level.
-    fn fit_level(&mut self, cells: &[CellGeom], order: &[u32], prev: &[[i32; 3]], orig: &[[i32; 3]]) -> Vec<[i64; SUMS]>;
+    fn fit_level(
+        &mut self,
+        cells: &[CellGeom],
+        order: &[u32],
+        prev: &[[i32; 3]],
+        orig: &[[i32; 3]],
+    ) -> Vec<[i64; SUMS]>;
     /// Predictions (in `order`'s arrangement) and per-cell pass flags of one level.
     #[allow(clippy::too_many_arguments)]
     fn check_level(
@@ -40,9 +46,18 @@ pub trait Backend: Send {
         r2: u32,
     ) -> (Vec<[i32; 3]>, Vec<bool>);
     /// Failure mask of the delta coder's candidate bit depths.
-    fn delta_check(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32;
+    fn delta_check(
+        &mut self,
+        prev: &[[i32; 3]],
+        orig: &[[i32; 3]],
+        min: [i32; 3],
+        range: [u32; 3],
+        r2: u32,
+    ) -> u32;
     /// Accumulated stage times.
     fn times(&self) -> StageTimes;
+    /// Adds stage times measured by helper backends (parallel trials) to this one's.
+    fn add_times(&mut self, t: StageTimes);
 }
 
 /// The reference backend: the CPU twins, over all cores.
@@ -61,13 +76,26 @@ impl Backend for CpuBackend {
 
     fn begin_frame(&mut self, _prev: &[[i32; 3]], _orig: &[[i32; 3]]) {}
 
-    fn fit_level(&mut self, cells: &[CellGeom], order: &[u32], prev: &[[i32; 3]], orig: &[[i32; 3]]) -> Vec<[i64; SUMS]> {
+    fn fit_level(
+        &mut self,
+        cells: &[CellGeom],
+        order: &[u32],
+        prev: &[[i32; 3]],
+        orig: &[[i32; 3]],
+    ) -> Vec<[i64; SUMS]> {
         let t = std::time::Instant::now();
         let total: usize = cells.iter().map(|c| c.len as usize).sum();
         let out = if total < PAR_GRAIN {
-            cells.iter().map(|c| fit_accumulate(c, order, prev, orig)).collect()
+            cells
+                .iter()
+                .map(|c| fit_accumulate(c, order, prev, orig))
+                .collect()
         } else {
-            cells.par_iter().with_min_len(8).map(|c| fit_accumulate(c, order, prev, orig)).collect()
+            cells
+                .par_iter()
+                .with_min_len(8)
+                .map(|c| fit_accumulate(c, order, prev, orig))
+                .collect()
         };
         self.times.fit += t.elapsed().as_secs_f64();
         out
@@ -85,7 +113,8 @@ impl Backend for CpuBackend {
         let t = std::time::Instant::now();
         let mut pred = vec![[0i32; 3]; order.len()];
         // Cells cover disjoint, increasing ranges of `order`: split `pred` along them.
-        let mut slices: Vec<(&CellGeom, &[[i32; 3]; 8], &mut [[i32; 3]])> = Vec::with_capacity(cells.len());
+        type Job<'a> = (&'a CellGeom, &'a [[i32; 3]; 8], &'a mut [[i32; 3]]);
+        let mut slices: Vec<Job> = Vec::with_capacity(cells.len());
         let mut rest: &mut [[i32; 3]] = &mut pred;
         let mut at = 0usize;
         for (c, v) in cells.iter().zip(vectors) {
@@ -95,7 +124,7 @@ impl Backend for CpuBackend {
             slices.push((c, v, mine));
             rest = tail;
         }
-        let run = |(c, v, mine): &mut (&CellGeom, &[[i32; 3]; 8], &mut [[i32; 3]])| {
+        let run = |(c, v, mine): &mut Job| {
             let local = CellGeom { start: 0, ..**c };
             let ord = &order[c.start as usize..(c.start + c.len) as usize];
             octree_check(&local, v, ord, prev, orig, r2, mine)
@@ -109,7 +138,14 @@ impl Backend for CpuBackend {
         (pred, ok)
     }
 
-    fn delta_check(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32 {
+    fn delta_check(
+        &mut self,
+        prev: &[[i32; 3]],
+        orig: &[[i32; 3]],
+        min: [i32; 3],
+        range: [u32; 3],
+        r2: u32,
+    ) -> u32 {
         let t = std::time::Instant::now();
         let m = if prev.len() < PAR_GRAIN {
             delta_check(prev, orig, min, range, r2)
@@ -125,5 +161,11 @@ impl Backend for CpuBackend {
 
     fn times(&self) -> StageTimes {
         self.times
+    }
+
+    fn add_times(&mut self, t: StageTimes) {
+        self.times.fit += t.fit;
+        self.times.check += t.check;
+        self.times.transfer += t.transfer;
     }
 }

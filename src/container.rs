@@ -155,7 +155,11 @@ impl Writer {
         out.extend_from_slice(&(triangles.len() as u32).to_le_bytes());
         out.extend_from_slice(&crc(triangles).to_le_bytes());
         out.extend_from_slice(triangles);
-        Writer { out, index: Vec::new(), frames: 0 }
+        Writer {
+            out,
+            index: Vec::new(),
+            frames: 0,
+        }
     }
 
     /// Appends one frame.
@@ -164,7 +168,10 @@ impl Writer {
             self.index.push((self.frames, self.out.len() as u64));
         }
         let at = self.out.len();
-        put_varint(&mut self.out, ((payload.len() as u64) << 2) | kind.to_bits());
+        put_varint(
+            &mut self.out,
+            ((payload.len() as u64) << 2) | kind.to_bits(),
+        );
         let c = frame_crc(&self.out[at..], payload);
         self.out.extend_from_slice(&c.to_le_bytes());
         self.out.extend_from_slice(payload);
@@ -175,7 +182,8 @@ impl Writer {
     pub fn finish(mut self) -> Vec<u8> {
         let at = self.out.len() as u64;
         let start = self.out.len();
-        self.out.extend_from_slice(&(self.index.len() as u32).to_le_bytes());
+        self.out
+            .extend_from_slice(&(self.index.len() as u32).to_le_bytes());
         for &(f, o) in &self.index {
             self.out.extend_from_slice(&f.to_le_bytes());
             self.out.extend_from_slice(&o.to_le_bytes());
@@ -199,7 +207,10 @@ impl<'a> Cursor<'a> {
             return Err(Error::corrupt(
                 self.pos as u64,
                 None,
-                format!("truncated: {what} needs {n} bytes, {} left", self.b.len() - self.pos),
+                format!(
+                    "truncated: {what} needs {n} bytes, {} left",
+                    self.b.len() - self.pos
+                ),
             ));
         }
         let s = &self.b[self.pos..self.pos + n];
@@ -231,7 +242,11 @@ impl<'a> Cursor<'a> {
                 return Ok(v);
             }
         }
-        Err(Error::corrupt(start as u64, None, format!("{w}: varint longer than 10 bytes")))
+        Err(Error::corrupt(
+            start as u64,
+            None,
+            format!("{w}: varint longer than 10 bytes"),
+        ))
     }
 }
 
@@ -245,17 +260,27 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
     }
     let version = c.u16("version")?;
     if version != VERSION {
-        return Err(Error::Unsupported(format!("format version {version}; this build reads version {VERSION}")));
+        return Err(Error::Unsupported(format!(
+            "format version {version}; this build reads version {VERSION}"
+        )));
     }
     let hlen = c.u16("header length")? as usize;
     if hlen < HEADER_LEN {
-        return Err(Error::corrupt(10, None, format!("header length {hlen}, expected at least {HEADER_LEN}")));
+        return Err(Error::corrupt(
+            10,
+            None,
+            format!("header length {hlen}, expected at least {HEADER_LEN}"),
+        ));
     }
     let hstart = c.pos;
     let hb = c.take(hlen, "header")?;
     let stored = c.u32("header checksum")?;
     if crc(&bytes[..hstart + hlen]) != stored {
-        return Err(Error::corrupt(hstart as u64, None, "header checksum mismatch"));
+        return Err(Error::corrupt(
+            hstart as u64,
+            None,
+            "header checksum mismatch",
+        ));
     }
     let mut h = Cursor { b: hb, pos: 0 };
     let vertex_count = h.u32("")?;
@@ -287,13 +312,19 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
     };
     let bad = |m: String| Err(Error::corrupt(hstart as u64, None, m));
     if vertex_count == 0 || vertex_count > MAX_VERTICES {
-        return bad(format!("vertex count {vertex_count} outside 1..={MAX_VERTICES}"));
+        return bad(format!(
+            "vertex count {vertex_count} outside 1..={MAX_VERTICES}"
+        ));
     }
     if frame_count == 0 || frame_count > MAX_FRAMES {
-        return bad(format!("frame count {frame_count} outside 1..={MAX_FRAMES}"));
+        return bad(format!(
+            "frame count {frame_count} outside 1..={MAX_FRAMES}"
+        ));
     }
     if triangle_count > MAX_TRIANGLES {
-        return bad(format!("triangle count {triangle_count} above {MAX_TRIANGLES}"));
+        return bad(format!(
+            "triangle count {triangle_count} above {MAX_TRIANGLES}"
+        ));
     }
     if !(max_error.is_finite() && max_error > 0.0 && lattice_unit.is_finite() && lattice_unit > 0.0)
         || lattice_origin.iter().any(|o| !o.is_finite())
@@ -303,7 +334,9 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
     // Every frame costs at least 5 bytes (length, checksum): reject counts the file cannot hold.
     let rest = (bytes.len() - c.pos) as u64;
     if frame_count as u64 * 5 > rest {
-        return bad(format!("header claims {frame_count} frames, but only {rest} bytes follow"));
+        return bad(format!(
+            "header claims {frame_count} frames, but only {rest} bytes follow"
+        ));
     }
     let triangles_len = c.u32("triangle block length")?;
     let triangles_crc = c.u32("triangle block checksum")?;
@@ -321,32 +354,48 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
     for f in 0..frame_count as usize {
         let at = c.pos as u64;
         let word = c.varint("frame length").map_err(|e| with_frame(e, f))?;
-        let kind = FrameKind::from_bits(word & 3)
-            .ok_or_else(|| Error::corrupt(at, Some(f), format!("unknown frame kind {}", word & 3)))?;
+        let kind = FrameKind::from_bits(word & 3).ok_or_else(|| {
+            Error::corrupt(at, Some(f), format!("unknown frame kind {}", word & 3))
+        })?;
         if f == 0 && kind != FrameKind::Key {
             return Err(Error::corrupt(at, Some(0), "frame 0 is not a key frame"));
         }
         let len = word >> 2;
         if len > u32::MAX as u64 {
-            return Err(Error::corrupt(at, Some(f), format!("frame length {len} too large")));
+            return Err(Error::corrupt(
+                at,
+                Some(f),
+                format!("frame length {len} too large"),
+            ));
         }
         let crc = c.u32("frame checksum").map_err(|e| with_frame(e, f))?;
         let offset = c.pos as u64;
-        c.take(len as usize, "frame payload").map_err(|e| with_frame(e, f))?;
-        if kind == FrameKind::Key && (len as u64) * 256 + 1024 < vertex_count as u64 {
+        c.take(len as usize, "frame payload")
+            .map_err(|e| with_frame(e, f))?;
+        if kind == FrameKind::Key && len * 256 + 1024 < vertex_count as u64 {
             return Err(Error::corrupt(
                 at,
                 Some(f),
                 format!("key frame of {len} bytes cannot hold {vertex_count} vertices"),
             ));
         }
-        frames.push(FrameEntry { kind, offset, len: len as u32, crc, start: at });
+        frames.push(FrameEntry {
+            kind,
+            offset,
+            len: len as u32,
+            crc,
+            start: at,
+        });
     }
     // Index and trailer.
     let index_at = c.pos as u64;
     let n = c.u32("index count")?;
     if n > frame_count {
-        return Err(Error::corrupt(index_at, None, format!("index lists {n} key frames of {frame_count} frames")));
+        return Err(Error::corrupt(
+            index_at,
+            None,
+            format!("index lists {n} key frames of {frame_count} frames"),
+        ));
     }
     let mut index = Vec::with_capacity(n as usize);
     for _ in 0..n {
@@ -362,19 +411,44 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
         return Err(Error::corrupt(c.pos as u64 - 12, None, "bad trailer"));
     }
     if c.pos != bytes.len() {
-        return Err(Error::corrupt(c.pos as u64, None, format!("{} unexpected bytes after the trailer", bytes.len() - c.pos)));
+        return Err(Error::corrupt(
+            c.pos as u64,
+            None,
+            format!("{} unexpected bytes after the trailer", bytes.len() - c.pos),
+        ));
     }
-    let keys: Vec<(u32, u64)> =
-        frames.iter().enumerate().filter(|(_, e)| e.kind == FrameKind::Key).map(|(i, e)| (i as u32, e.start)).collect();
+    let keys: Vec<(u32, u64)> = frames
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e.kind == FrameKind::Key)
+        .map(|(i, e)| (i as u32, e.start))
+        .collect();
     if keys != index {
-        return Err(Error::corrupt(index_at, None, "key-frame index disagrees with the frames"));
+        return Err(Error::corrupt(
+            index_at,
+            None,
+            "key-frame index disagrees with the frames",
+        ));
     }
-    Ok(Layout { header, triangles_offset, triangles_len, triangles_crc, frames, index })
+    Ok(Layout {
+        header,
+        triangles_offset,
+        triangles_len,
+        triangles_crc,
+        frames,
+        index,
+    })
 }
 
 fn with_frame(e: Error, f: usize) -> Error {
     match e {
-        Error::Corrupt { offset, message, .. } => Error::Corrupt { offset, frame: Some(f), message },
+        Error::Corrupt {
+            offset, message, ..
+        } => Error::Corrupt {
+            offset,
+            frame: Some(f),
+            message,
+        },
         e => e,
     }
 }

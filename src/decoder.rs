@@ -44,14 +44,34 @@ impl Decoder {
         let h = &layout.header;
         let tb = &bytes[layout.triangles_offset as usize..][..layout.triangles_len as usize];
         if crc(tb) != layout.triangles_crc {
-            return Err(Error::corrupt(layout.triangles_offset, None, "triangle block checksum mismatch"));
+            return Err(Error::corrupt(
+                layout.triangles_offset,
+                None,
+                "triangle block checksum mismatch",
+            ));
         }
         let mut rd = RangeDecoder::new(tb);
-        let triangles = code_triangles(&mut rd, h.triangle_count as usize, h.vertex_count as usize, None)
-            .map_err(|m| Error::corrupt(layout.triangles_offset, None, m))?;
+        let triangles = code_triangles(
+            &mut rd,
+            h.triangle_count as usize,
+            h.vertex_count as usize,
+            None,
+        )
+        .map_err(|m| Error::corrupt(layout.triangles_offset, None, m))?;
         let adj = Adjacency::new(h.vertex_count as usize, &triangles);
-        let lattice = Lattice { origin: h.lattice_origin, unit: h.lattice_unit, r2: h.lattice_r2 };
-        Ok(Decoder { bytes, layout, triangles, adj, lattice, state: None })
+        let lattice = Lattice {
+            origin: h.lattice_origin,
+            unit: h.lattice_unit,
+            r2: h.lattice_r2,
+        };
+        Ok(Decoder {
+            bytes,
+            layout,
+            triangles,
+            adj,
+            lattice,
+            state: None,
+        })
     }
 
     /// Reads and parses a `.hym` file.
@@ -87,19 +107,28 @@ impl Decoder {
     /// The key frame at or before `frame`: where decoding must start to reach it.
     pub fn key_frame_before(&self, frame: usize) -> usize {
         let f = frame.min(self.frame_count() - 1);
-        (0..=f).rev().find(|&i| self.layout.frames[i].kind == FrameKind::Key).unwrap_or(0)
+        (0..=f)
+            .rev()
+            .find(|&i| self.layout.frames[i].kind == FrameKind::Key)
+            .unwrap_or(0)
     }
 
     /// Decodes frame `frame`, continuing from the last decoded frame when it is the next one and
     /// seeking from the nearest key frame otherwise.
     pub fn decode_frame(&mut self, frame: usize) -> Result<Vec<[f32; 3]>> {
         if frame >= self.frame_count() {
-            return Err(Error::OutOfRange(format!("frame {frame} requested, stream has {}", self.frame_count())));
+            return Err(Error::OutOfRange(format!(
+                "frame {frame} requested, stream has {}",
+                self.frame_count()
+            )));
         }
         let sequential = self.state.as_ref().is_some_and(|s| s.next == frame);
         if !sequential {
             let key = self.key_frame_before(frame);
-            let resume = self.state.as_ref().is_some_and(|s| s.next > key && s.next <= frame);
+            let resume = self
+                .state
+                .as_ref()
+                .is_some_and(|s| s.next > key && s.next <= frame);
             if !resume {
                 self.state = None;
                 self.step(key)?;
@@ -136,13 +165,19 @@ impl Decoder {
                 })
             }
             kind => {
-                let mut s = self.state.take().ok_or_else(|| Error::corrupt(e.offset, Some(f), "inter frame without a preceding frame"))?;
+                let mut s = self.state.take().ok_or_else(|| {
+                    Error::corrupt(e.offset, Some(f), "inter frame without a preceding frame")
+                })?;
                 let rec = if kind == FrameKind::Octree {
                     code_octree(&mut rd, &s.prev, None, &mut s.octree).map(|r| r.0)
                 } else {
                     code_delta(&mut rd, &s.prev, None, &mut s.delta)
                 };
-                rec.map(|rec| State { next: f + 1, prev: rec, ..s })
+                rec.map(|rec| State {
+                    next: f + 1,
+                    prev: rec,
+                    ..s
+                })
             }
         };
         match res {
@@ -164,6 +199,11 @@ impl Decoder {
             frames.push(self.decode_frame(f)?);
         }
         let h = &self.layout.header;
-        Ok(Animation { triangles: self.triangles.clone(), frames, frame_rate: h.frame_rate, start_frame: h.start_frame })
+        Ok(Animation {
+            triangles: self.triangles.clone(),
+            frames,
+            frame_rate: h.frame_rate,
+            start_frame: h.start_frame,
+        })
     }
 }

@@ -16,7 +16,7 @@ use crate::delta::{choose_depth, code_delta, delta_range, DeltaModels, DeltaPara
 use crate::error::{Error, Result};
 use crate::intra::{code_intra, intra_quantize, IntraModels};
 use crate::lattice::Lattice;
-use crate::octree::{code_octree, OctreeEnc, OctreeModels, OctreeStats};
+use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
 use crate::rangecoder::RangeEncoder;
 
 /// The guaranteed maximum error, as users state it.
@@ -35,7 +35,9 @@ impl Threshold {
             Threshold::Absolute(t) => t,
             Threshold::Percent(p) => {
                 if !(p.is_finite() && p > 0.0) {
-                    return Err(Error::InvalidThreshold(format!("percentage must be positive and finite, got {p}")));
+                    return Err(Error::InvalidThreshold(format!(
+                        "percentage must be positive and finite, got {p}"
+                    )));
                 }
                 let e = anim.largest_extent();
                 if e <= 0.0 {
@@ -47,7 +49,9 @@ impl Threshold {
             }
         };
         if !(t.is_finite() && t > 0.0) {
-            return Err(Error::InvalidThreshold(format!("max error must be positive and finite, got {t}")));
+            return Err(Error::InvalidThreshold(format!(
+                "max error must be positive and finite, got {t}"
+            )));
         }
         Ok(t)
     }
@@ -230,7 +234,11 @@ impl Encoder {
     }
 
     /// Encodes `anim`, calling `progress(frames_done)` as frames complete (from any thread).
-    pub fn encode_with_progress(&self, anim: &Animation, progress: &(dyn Fn(usize) + Sync)) -> Result<Encoded> {
+    pub fn encode_with_progress(
+        &self,
+        anim: &Animation,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<Encoded> {
         anim.validate()?;
         let t = self.opts.max_error.resolve(anim)?;
         let (lo, _) = anim.bounds(0);
@@ -249,25 +257,38 @@ impl Encoder {
             .enumerate()
             .map(|(f, fr)| {
                 fr.iter()
-                    .map(|&p| lattice.snap(p).ok_or(Error::RangeTooLarge { frame: f, max_error: t }))
+                    .map(|&p| {
+                        lattice.snap(p).ok_or(Error::RangeTooLarge {
+                            frame: f,
+                            max_error: t,
+                        })
+                    })
                     .collect::<Result<Vec<_>>>()
             })
             .collect::<Result<_>>()?;
         let v = anim.vertex_count();
         let adj = Adjacency::new(v, &anim.triangles);
         let mut tri_enc = RangeEncoder::new();
-        code_triangles(&mut tri_enc, anim.triangles.len(), v, Some(&anim.triangles)).expect("validated triangles");
+        code_triangles(&mut tri_enc, anim.triangles.len(), v, Some(&anim.triangles))
+            .expect("validated triangles");
         let tri_bytes = tri_enc.finish();
 
         let mut backend = crate::make_backend(self.opts.device)?;
         let device_name = backend.name();
-        let ctx = Ctx { lattice, adj: &adj, opts: &self.opts };
+        let ctx = Ctx {
+            lattice,
+            adj: &adj,
+            opts: &self.opts,
+        };
         let f_count = anim.frame_count();
         let ki = self.opts.keyframe_interval as usize;
         let intervals: Vec<std::ops::Range<usize>> = if ki == 0 {
-            vec![0..f_count]
+            std::iter::once(0..f_count).collect()
         } else {
-            (0..f_count).step_by(ki).map(|s| s..(s + ki).min(f_count)).collect()
+            (0..f_count)
+                .step_by(ki)
+                .map(|s| s..(s + ki).min(f_count))
+                .collect()
         };
         let done = AtomicUsize::new(0);
         let tick = || progress(done.fetch_add(1, Ordering::Relaxed) + 1);
@@ -281,16 +302,18 @@ impl Encoder {
                     (c, b.times())
                 })
                 .collect();
-            let mut times = StageTimes::default();
+            let mut total = CpuBackend::default();
             let mut out = Vec::new();
             for (c, t) in res {
-                times.fit += t.fit;
-                times.check += t.check;
+                total.add_times(t);
                 out.push(c);
             }
-            (out, times)
+            (out, total.times())
         } else {
-            let out = intervals.iter().map(|r| encode_interval(&ctx, &snapped[r.clone()], backend.as_mut(), &tick)).collect();
+            let out = intervals
+                .iter()
+                .map(|r| encode_interval(&ctx, &snapped[r.clone()], backend.as_mut(), &tick))
+                .collect();
             (out, backend.times())
         };
         let total = t0.elapsed().as_secs_f64();
@@ -318,7 +341,10 @@ impl Encoder {
             coding_seconds: (total - times.fit - times.check - times.transfer).max(0.0),
             ..Default::default()
         };
-        let mut recon = self.opts.keep_reconstruction.then(|| Vec::with_capacity(f_count));
+        let mut recon = self
+            .opts
+            .keep_reconstruction
+            .then(|| Vec::with_capacity(f_count));
         for frame in coded.into_iter().flatten() {
             w.frame(frame.kind, &frame.payload);
             stats.frames.push(frame.stats);
@@ -326,7 +352,11 @@ impl Encoder {
                 r.push(frame.rec.iter().map(|&q| lattice.to_f32(q)).collect());
             }
         }
-        Ok(Encoded { bytes: w.finish(), stats, reconstruction: recon })
+        Ok(Encoded {
+            bytes: w.finish(),
+            stats,
+            reconstruction: recon,
+        })
     }
 }
 
@@ -342,22 +372,36 @@ fn vec_steps(resid_step: i32) -> Vec<i32> {
 /// choice can cost more later (a delta frame's reconstruction is a noisier base for the next octree
 /// frame), so the interval is also coded octree-only and delta-only and the smallest of the three
 /// is kept: hybrid is never larger than either coder alone.
-fn encode_interval(ctx: &Ctx<'_>, frames: &[Vec<[i32; 3]>], backend: &mut dyn Backend, tick: &(dyn Fn() + Sync)) -> Vec<CodedFrame> {
+fn encode_interval(
+    ctx: &Ctx<'_>,
+    frames: &[Vec<[i32; 3]>],
+    backend: &mut dyn Backend,
+    tick: &(dyn Fn() + Sync),
+) -> Vec<CodedFrame> {
     let size = |c: &Vec<CodedFrame>| c.iter().map(|f| f.payload.len() + 6).sum::<usize>();
     if ctx.opts.mode != Mode::Hybrid || frames.len() < 2 {
         return encode_interval_mode(ctx, ctx.opts.mode, frames, backend, tick);
     }
     let noop = || {};
     let candidates: Vec<Vec<CodedFrame>> = if backend.name() == "cpu" {
+        let mut b = [
+            CpuBackend::default(),
+            CpuBackend::default(),
+            CpuBackend::default(),
+        ];
+        let [b0, b1, b2] = &mut b;
         let (h, (o, d)) = rayon::join(
-            || encode_interval_mode(ctx, Mode::Hybrid, frames, &mut CpuBackend::default(), tick),
+            || encode_interval_mode(ctx, Mode::Hybrid, frames, b0, tick),
             || {
                 rayon::join(
-                    || encode_interval_mode(ctx, Mode::Octree, frames, &mut CpuBackend::default(), &noop),
-                    || encode_interval_mode(ctx, Mode::Delta, frames, &mut CpuBackend::default(), &noop),
+                    || encode_interval_mode(ctx, Mode::Octree, frames, b1, &noop),
+                    || encode_interval_mode(ctx, Mode::Delta, frames, b2, &noop),
                 )
             },
         );
+        for x in &b {
+            backend.add_times(x.times());
+        }
         vec![h, o, d]
     } else {
         vec![
@@ -382,11 +426,23 @@ fn encode_interval_mode(
     // Key frame.
     let mut enc = RangeEncoder::new();
     let idx = intra_quantize(&frames[0], step);
-    let rec = code_intra(&mut enc, ctx.adj, frames[0].len(), step, Some(&idx), &mut models.intra).expect("encoder input in range");
+    let rec = code_intra(
+        &mut enc,
+        ctx.adj,
+        frames[0].len(),
+        step,
+        Some(&idx),
+        &mut models.intra,
+    )
+    .expect("encoder input in range");
     let payload = enc.finish();
     out.push(CodedFrame {
         kind: FrameKind::Key,
-        stats: FrameStats { kind: Some(FrameKind::Key), bytes: payload.len(), ..Default::default() },
+        stats: FrameStats {
+            kind: Some(FrameKind::Key),
+            bytes: payload.len(),
+            ..Default::default()
+        },
         payload,
         rec,
     });
@@ -394,14 +450,20 @@ fn encode_interval_mode(
     for orig in &frames[1..] {
         let prev = &out.last().unwrap().rec;
         backend.begin_frame(prev, orig);
-        let octree = (mode != Mode::Delta).then(|| best_octree(ctx, prev, orig, &models.octree, backend));
+        let octree =
+            (mode != Mode::Delta).then(|| best_octree(ctx, prev, orig, &models.octree, backend));
         let delta = (mode != Mode::Octree).then(|| {
             let (min, range) = delta_range(prev, orig);
             let mask = backend.delta_check(prev, orig, min, range, ctx.lattice.r2);
-            let params = DeltaParams { q: choose_depth(mask), min, range };
+            let params = DeltaParams {
+                q: choose_depth(mask),
+                min,
+                range,
+            };
             let mut m = models.delta.clone();
             let mut enc = RangeEncoder::new();
-            let rec = code_delta(&mut enc, prev, Some((orig, params)), &mut m).expect("encoder input in range");
+            let rec = code_delta(&mut enc, prev, Some((orig, params)), &mut m)
+                .expect("encoder input in range");
             (enc.finish(), rec, m, params.q)
         });
         let mut stats = FrameStats {
@@ -424,15 +486,29 @@ fn encode_interval_mode(
             models.delta = m;
             stats.kind = Some(FrameKind::Delta);
             stats.bytes = payload.len();
-            CodedFrame { kind: FrameKind::Delta, payload, stats, rec }
+            CodedFrame {
+                kind: FrameKind::Delta,
+                payload,
+                stats,
+                rec,
+            }
         } else {
             let (payload, rec, m, _, _) = octree.unwrap();
             models.octree = m;
             stats.kind = Some(FrameKind::Octree);
             stats.bytes = payload.len();
-            CodedFrame { kind: FrameKind::Octree, payload, stats, rec }
+            CodedFrame {
+                kind: FrameKind::Octree,
+                payload,
+                stats,
+                rec,
+            }
         };
-        debug_assert!(frame.rec.iter().zip(orig).all(|(p, o)| crate::lattice::within(*p, *o, ctx.lattice.r2)));
+        debug_assert!(frame
+            .rec
+            .iter()
+            .zip(orig)
+            .all(|(p, o)| crate::lattice::within(*p, *o, ctx.lattice.r2)));
         out.push(frame);
         tick();
     }
@@ -442,14 +518,31 @@ fn encode_interval_mode(
 type OctreeTrial = (Vec<u8>, Vec<[i32; 3]>, OctreeModels, OctreeStats, i32);
 
 /// Codes a frame with the octree coder at each candidate vector step; keeps the smallest.
-fn best_octree(ctx: &Ctx<'_>, prev: &[[i32; 3]], orig: &[[i32; 3]], models: &OctreeModels, backend: &mut dyn Backend) -> OctreeTrial {
+fn best_octree(
+    ctx: &Ctx<'_>,
+    prev: &[[i32; 3]],
+    orig: &[[i32; 3]],
+    models: &OctreeModels,
+    backend: &mut dyn Backend,
+) -> OctreeTrial {
     let resid_step = ctx.lattice.intra_step();
     let mut best: Option<OctreeTrial> = None;
+    // A cell's fit depends only on its cube, not on the vector step: trials share the fits.
+    let mut fit_cache = FitCache::default();
     for vs in vec_steps(resid_step) {
         let mut m = models.clone();
         let mut enc = RangeEncoder::new();
-        let e = OctreeEnc { orig, r2: ctx.lattice.r2, vec_step: vs, max_depth: ctx.opts.max_depth, resid_step, backend };
-        let (rec, st) = code_octree(&mut enc, prev, Some(e), &mut m).expect("encoder input in range");
+        let e = OctreeEnc {
+            orig,
+            r2: ctx.lattice.r2,
+            vec_step: vs,
+            max_depth: ctx.opts.max_depth,
+            resid_step,
+            backend: &mut *backend,
+            fit_cache: &mut fit_cache,
+        };
+        let (rec, st) =
+            code_octree(&mut enc, prev, Some(e), &mut m).expect("encoder input in range");
         let bytes = enc.finish();
         if best.as_ref().is_none_or(|b| bytes.len() < b.0.len()) {
             best = Some((bytes, rec, m, st, vs));

@@ -70,7 +70,11 @@ struct Buf {
 
 impl Buf {
     fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
-        Buf { buf: None, usage, label }
+        Buf {
+            buf: None,
+            usage,
+            label,
+        }
     }
     fn ensure(&mut self, dev: &wgpu::Device, size: u64) -> &wgpu::Buffer {
         let size = size.max(16).next_multiple_of(16);
@@ -128,6 +132,13 @@ fn groups(n: u32, per: u32) -> (u32, u32) {
 impl GpuKernels {
     /// Finds an adapter (any kind, including software ones such as lavapipe) and compiles the kernels.
     pub fn new() -> Result<Self> {
+        // Mesa's device-select layer tries to reach a Wayland compositor and complains on stderr when
+        // there is none (headless machines, CI); it has nothing to select there.
+        if std::env::var_os("XDG_RUNTIME_DIR").is_none()
+            && std::env::var_os("NODEVICE_SELECT").is_none()
+        {
+            std::env::set_var("NODEVICE_SELECT", "1");
+        }
         // Compute only: the primary backends (Vulkan, Metal, DX12), so no GL/EGL display probing;
         // WGPU_BACKEND overrides.
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
@@ -143,7 +154,8 @@ impl GpuKernels {
         let al = adapter.limits();
         limits.max_storage_buffer_binding_size = al.max_storage_buffer_binding_size;
         limits.max_buffer_size = al.max_buffer_size;
-        limits.max_storage_buffers_per_shader_stage = limits.max_storage_buffers_per_shader_stage.max(8);
+        limits.max_storage_buffers_per_shader_stage =
+            limits.max_storage_buffers_per_shader_stage.max(8);
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("hymesh"),
             required_limits: limits,
@@ -195,8 +207,10 @@ impl GpuKernels {
 
     /// Uploads one frame's previous reconstruction and snapped originals.
     pub fn upload_frame(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]]) {
-        self.prev.write(&self.device, &self.queue, bytemuck::cast_slice(prev));
-        self.orig.write(&self.device, &self.queue, bytemuck::cast_slice(orig));
+        self.prev
+            .write(&self.device, &self.queue, bytemuck::cast_slice(prev));
+        self.orig
+            .write(&self.device, &self.queue, bytemuck::cast_slice(orig));
         self.frame_len = prev.len();
     }
 
@@ -204,7 +218,10 @@ impl GpuKernels {
         let entries: Vec<wgpu::BindGroupEntry> = bufs
             .iter()
             .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
             .collect();
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: None,
@@ -213,12 +230,23 @@ impl GpuKernels {
         })
     }
 
-    fn run(&mut self, pipeline: &wgpu::ComputePipeline, bg: &wgpu::BindGroup, g: (u32, u32), read: &[(&wgpu::Buffer, u64)]) -> Vec<Vec<u8>> {
+    fn run(
+        &mut self,
+        pipeline: &wgpu::ComputePipeline,
+        bg: &wgpu::BindGroup,
+        g: (u32, u32),
+        read: &[(&wgpu::Buffer, u64)],
+    ) -> Vec<Vec<u8>> {
         let total: u64 = read.iter().map(|r| r.1.next_multiple_of(16)).sum();
         let staging = self.staging.ensure(&self.device, total).clone();
-        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
         {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None });
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: None,
+                timestamp_writes: None,
+            });
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, bg, &[]);
             pass.dispatch_workgroups(g.0, g.1, 1);
@@ -236,7 +264,9 @@ impl GpuKernels {
         let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
         let mut out = Vec::new();
         {
-            let view = staging.get_mapped_range(0..total.max(16)).expect("mapped staging buffer");
+            let view = staging
+                .get_mapped_range(0..total.max(16))
+                .expect("mapped staging buffer");
             let mut off = 0usize;
             for (_, len) in read {
                 out.push(view[off..off + *len as usize].to_vec());
@@ -254,7 +284,12 @@ impl GpuKernels {
             let mut s = 0;
             while s < c.len {
                 let len = CHUNK.min(c.len - s);
-                chunks.push(Chunk { cell: ci as u32, start: c.start + s, len, pad: 0 });
+                chunks.push(Chunk {
+                    cell: ci as u32,
+                    start: c.start + s,
+                    len,
+                    pad: 0,
+                });
                 s += len;
             }
         }
@@ -269,10 +304,22 @@ impl GpuKernels {
         let prev = self.prev.buf.clone().expect("frame uploaded");
         let orig = self.orig.buf.clone().expect("frame uploaded");
         let entries = [
-            wgpu::BindGroupEntry { binding: 0, resource: prev.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 1, resource: orig.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 2, resource: ob.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 3, resource: cb.as_entire_binding() },
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: prev.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: orig.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: ob.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 3,
+                resource: cb.as_entire_binding(),
+            },
             wgpu::BindGroupEntry {
                 binding: 4,
                 resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
@@ -281,7 +328,10 @@ impl GpuKernels {
                     size: std::num::NonZeroU64::new(chunk_bytes.max(16)),
                 }),
             },
-            wgpu::BindGroupEntry { binding: 5, resource: sb.as_entire_binding() },
+            wgpu::BindGroupEntry {
+                binding: 5,
+                resource: sb.as_entire_binding(),
+            },
         ];
         let bg = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("fit_accumulate"),
@@ -305,7 +355,13 @@ impl GpuKernels {
 
     /// `octree_check` over all vertices of a level: predictions (in `order`'s arrangement) and
     /// per-cell pass flags.
-    pub fn octree_check(&mut self, cells: &[CellGeom], vectors: &[[[i32; 3]; 8]], order: &[u32], r2: u32) -> (Vec<[i32; 3]>, Vec<bool>) {
+    pub fn octree_check(
+        &mut self,
+        cells: &[CellGeom],
+        vectors: &[[[i32; 3]; 8]],
+        order: &[u32],
+        r2: u32,
+    ) -> (Vec<[i32; 3]>, Vec<bool>) {
         let mut slot_cell = vec![0u32; order.len()];
         for (ci, c) in cells.iter().enumerate() {
             slot_cell[c.start as usize..(c.start + c.len) as usize].fill(ci as u32);
@@ -317,37 +373,70 @@ impl GpuKernels {
         let vb = self.vectors.write(d, q, bytemuck::cast_slice(vectors));
         let pb = self.pred.ensure(d, (order.len() * 12) as u64).clone();
         let fb = self.fail.write(d, q, &vec![0u8; cells.len() * 4]);
-        let params = CheckParams { r2, slots: order.len() as u32, pad: [0; 2] };
-        let ub = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("check params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+        let params = CheckParams {
+            r2,
+            slots: order.len() as u32,
+            pad: [0; 2],
+        };
+        let ub = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("check params"),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
         let prev = self.prev.buf.clone().expect("frame uploaded");
         let orig = self.orig.buf.clone().expect("frame uploaded");
         let check = self.check.clone();
         let bg = self.bind(&check, &[&prev, &orig, &ob, &cb, &sb, &vb, &ub, &pb, &fb]);
         let g = groups(order.len() as u32, WORKGROUP);
-        let raw = self.run(&check, &bg, g, &[(&pb, (order.len() * 12) as u64), (&fb, (cells.len() * 4) as u64)]);
-        let pred: Vec<[i32; 3]> = bytemuck::cast_slice::<u8, i32>(&raw[0]).chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-        let ok = bytemuck::cast_slice::<u8, u32>(&raw[1]).iter().map(|&f| f == 0).collect();
+        let raw = self.run(
+            &check,
+            &bg,
+            g,
+            &[
+                (&pb, (order.len() * 12) as u64),
+                (&fb, (cells.len() * 4) as u64),
+            ],
+        );
+        let pred: Vec<[i32; 3]> = bytemuck::cast_slice::<u8, i32>(&raw[0])
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        let ok = bytemuck::cast_slice::<u8, u32>(&raw[1])
+            .iter()
+            .map(|&f| f == 0)
+            .collect();
         (pred, ok)
     }
 
     /// `delta_check` over the uploaded frame: the failure mask of the candidate bit depths.
     pub fn delta_check(&mut self, min: [i32; 3], range: [u32; 3], r2: u32) -> u32 {
-        let params = DeltaParams { min: [min[0], min[1], min[2], 0], range: [range[0], range[1], range[2], 0], r2, n: self.frame_len as u32, pad: [0; 2] };
-        let ub = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("delta params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+        let params = DeltaParams {
+            min: [min[0], min[1], min[2], 0],
+            range: [range[0], range[1], range[2], 0],
+            r2,
+            n: self.frame_len as u32,
+            pad: [0; 2],
+        };
+        let ub = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("delta params"),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
         let fb = self.fail.write(&self.device, &self.queue, &[0u8; 16]);
         let prev = self.prev.buf.clone().expect("frame uploaded");
         let orig = self.orig.buf.clone().expect("frame uploaded");
         let delta = self.delta.clone();
         let bg = self.bind(&delta, &[&prev, &orig, &ub, &fb]);
-        let raw = self.run(&delta, &bg, groups(self.frame_len as u32, WORKGROUP), &[(&fb, 4)]);
+        let raw = self.run(
+            &delta,
+            &bg,
+            groups(self.frame_len as u32, WORKGROUP),
+            &[(&fb, 4)],
+        );
         u32::from_le_bytes(raw[0][..4].try_into().unwrap())
     }
 }
@@ -360,7 +449,10 @@ pub struct GpuBackend {
 
 impl GpuBackend {
     pub fn new() -> Result<Self> {
-        Ok(GpuBackend { k: GpuKernels::new()?, times: StageTimes::default() })
+        Ok(GpuBackend {
+            k: GpuKernels::new()?,
+            times: StageTimes::default(),
+        })
     }
 }
 
@@ -375,7 +467,13 @@ impl Backend for GpuBackend {
         self.times.transfer += t.elapsed().as_secs_f64();
     }
 
-    fn fit_level(&mut self, cells: &[CellGeom], order: &[u32], _prev: &[[i32; 3]], _orig: &[[i32; 3]]) -> Vec<[i64; SUMS]> {
+    fn fit_level(
+        &mut self,
+        cells: &[CellGeom],
+        order: &[u32],
+        _prev: &[[i32; 3]],
+        _orig: &[[i32; 3]],
+    ) -> Vec<[i64; SUMS]> {
         let t = Instant::now();
         let r = self.k.fit_accumulate(cells, order);
         self.times.fit += t.elapsed().as_secs_f64();
@@ -397,7 +495,14 @@ impl Backend for GpuBackend {
         r
     }
 
-    fn delta_check(&mut self, _prev: &[[i32; 3]], _orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32 {
+    fn delta_check(
+        &mut self,
+        _prev: &[[i32; 3]],
+        _orig: &[[i32; 3]],
+        min: [i32; 3],
+        range: [u32; 3],
+        r2: u32,
+    ) -> u32 {
         let t = Instant::now();
         let r = self.k.delta_check(min, range, r2);
         self.times.check += t.elapsed().as_secs_f64();
@@ -406,5 +511,11 @@ impl Backend for GpuBackend {
 
     fn times(&self) -> StageTimes {
         self.times
+    }
+
+    fn add_times(&mut self, t: StageTimes) {
+        self.times.fit += t.fit;
+        self.times.check += t.check;
+        self.times.transfer += t.transfer;
     }
 }

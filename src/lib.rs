@@ -20,6 +20,10 @@
 //! # Ok::<(), hymesh::Error>(())
 //! ```
 
+// Numeric kernels index several arrays in lockstep, as their WGSL twins do; `!(x >= y)` is how
+// NaN-rejecting checks are written here.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 mod animation;
 mod backend;
 mod connectivity;
@@ -38,12 +42,15 @@ mod lattice;
 pub mod metrics;
 mod octree;
 mod rangecoder;
+pub mod synthetic;
 
 pub use animation::Animation;
 pub use backend::{Backend, CpuBackend, StageTimes};
 pub use container::{FrameEntry, FrameKind, Header};
 pub use decoder::Decoder;
-pub use encoder::{Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameStats, Mode, Threshold};
+pub use encoder::{
+    Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameStats, Mode, Threshold,
+};
 pub use error::{Error, Result};
 pub use lattice::{within, Lattice};
 
@@ -56,7 +63,10 @@ pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
         #[cfg(feature = "gpu")]
         Device::Auto => match gpu::GpuBackend::new() {
             Ok(g) => {
-                eprintln!("hymesh: using GPU adapter {}", g.name());
+                eprintln!(
+                    "hymesh: using the {}",
+                    g.name().replacen("gpu: ", "GPU ", 1)
+                );
                 Ok(Box::new(g))
             }
             Err(e) => {
@@ -65,7 +75,9 @@ pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
             }
         },
         #[cfg(not(feature = "gpu"))]
-        Device::Gpu => Err(Error::Device("this build has no GPU support (feature `gpu`)".into())),
+        Device::Gpu => Err(Error::Device(
+            "this build has no GPU support (feature `gpu`)".into(),
+        )),
         #[cfg(not(feature = "gpu"))]
         Device::Auto => Ok(Box::new(CpuBackend::default())),
     }
@@ -76,5 +88,9 @@ pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
 pub mod internals {
     pub use crate::container::{crc, parse, MAX_FRAMES, MAX_VERTICES};
     #[cfg(feature = "gpu")]
-    pub use crate::gpu::{GpuBackend, GpuKernels};
+    pub use crate::gpu::{
+        kernel_source, CheckParams, Chunk, DeltaParams, GpuBackend, GpuKernels, DELTA_CHECK_WGSL,
+        FIT_ACCUMULATE_WGSL, OCTREE_CHECK_WGSL,
+    };
+    pub use crate::octree::quantize_vectors;
 }

@@ -5,12 +5,18 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use hymesh::{io, metrics, Animation, Decoder, Device, EncodeOptions, Encoder, FrameKind, Mode, Threshold};
+use hymesh::{
+    io, metrics, Animation, Decoder, Device, EncodeOptions, Encoder, FrameKind, Mode, Threshold,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
 #[derive(Parser)]
-#[command(name = "hymesh", version, about = "Animated mesh codec with a guaranteed maximum error")]
+#[command(
+    name = "hymesh",
+    version,
+    about = "Animated mesh codec with a guaranteed maximum error"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -78,6 +84,27 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Encode throughput, GPU path against CPU path, with the per-stage split (and decode speed).
+    Bench {
+        /// Inputs (.pc2 / OBJ folders); none: only the generated animation.
+        inputs: Vec<PathBuf>,
+        /// Also bench a generated deforming tube of about this many vertices (0: none).
+        #[arg(long, default_value_t = 1_000_000)]
+        generate: usize,
+        /// Frames of the generated animation.
+        #[arg(long, default_value_t = 6)]
+        frames: usize,
+        /// Devices to compare.
+        #[arg(long, value_delimiter = ',', default_value = "cpu,gpu")]
+        devices: Vec<String>,
+        #[arg(long, default_value_t = 0.5)]
+        max_error_pct: f64,
+        #[arg(long, value_enum, default_value = "hybrid")]
+        mode: ModeArg,
+        /// Print rows as JSON lines.
+        #[arg(long)]
+        json: bool,
+    },
     /// Decode and measure against the original; exits 1 if the max error exceeds the stored bound.
     Verify {
         input: PathBuf,
@@ -121,7 +148,16 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
     match cli.cmd {
-        Cmd::Encode { input, output, threshold, mode, keyframe_interval, mesh, device, json } => {
+        Cmd::Encode {
+            input,
+            output,
+            threshold,
+            mode,
+            keyframe_interval,
+            mesh,
+            device,
+            json,
+        } => {
             let mesh_path = mesh.clone().unwrap_or_else(|| input.with_extension("obj"));
             if same_file(&input, &output) || same_file(&mesh_path, &output) {
                 return Err(hymesh::Error::InvalidAnimation(format!(
@@ -149,13 +185,20 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
             };
             let pb = progress(anim.frame_count(), "encoding");
             let t0 = Instant::now();
-            let enc = Encoder::new(opts).encode_with_progress(&anim, &|n| pb.set_position(n as u64))?;
+            let enc =
+                Encoder::new(opts).encode_with_progress(&anim, &|n| pb.set_position(n as u64))?;
             let secs = t0.elapsed().as_secs_f64();
             pb.finish_and_clear();
             io::write_atomic(&output, &enc.bytes)?;
             let (v, f) = (anim.vertex_count(), anim.frame_count());
             let raw = 12.0 * v as f64 * f as f64;
-            let n = |k: FrameKind| enc.stats.frames.iter().filter(|s| s.kind == Some(k)).count();
+            let n = |k: FrameKind| {
+                enc.stats
+                    .frames
+                    .iter()
+                    .filter(|s| s.kind == Some(k))
+                    .count()
+            };
             let summary = json!({
                 "input": input.display().to_string(),
                 "output": output.display().to_string(),
@@ -170,7 +213,10 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
                 "vertex_frames_per_second": (v * f) as f64 / secs,
             });
             if json {
-                println!("{}", serde_json::to_string_pretty(&summary).unwrap_or_default());
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&summary).unwrap_or_default()
+                );
             } else {
                 eprintln!(
                     "{} -> {}: {} vertices x {} frames, max error {:.6e}, {} bytes, ratio {:.2}:1, {:.3} bits/vertex/frame \
@@ -194,7 +240,9 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
         }
         Cmd::Decode { input, output } => {
             if same_file(&input, &output) {
-                return Err(hymesh::Error::InvalidAnimation("refusing to overwrite the input".into()));
+                return Err(hymesh::Error::InvalidAnimation(
+                    "refusing to overwrite the input".into(),
+                ));
             }
             let mut dec = Decoder::open(&input)?;
             let pb = progress(dec.frame_count(), "decoding");
@@ -205,14 +253,24 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
             }
             pb.finish_and_clear();
             let h = dec.header();
-            let anim = Animation { triangles: dec.triangles().to_vec(), frames, frame_rate: h.frame_rate, start_frame: h.start_frame };
+            let anim = Animation {
+                triangles: dec.triangles().to_vec(),
+                frames,
+                frame_rate: h.frame_rate,
+                start_frame: h.start_frame,
+            };
             let to_dir = output.to_string_lossy().ends_with('/') || output.is_dir();
             if to_dir {
                 io::write_obj_folder(&output, &anim)?;
             } else {
                 io::write_pc2(&output, &anim)?;
             }
-            eprintln!("{} -> {}: {} frames", input.display(), output.display(), anim.frame_count());
+            eprintln!(
+                "{} -> {}: {} frames",
+                input.display(),
+                output.display(),
+                anim.frame_count()
+            );
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Info { input, json } => {
@@ -221,9 +279,16 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
             let (v, f) = (h.vertex_count as usize, h.frame_count as usize);
             let bytes = dec.stream_len();
             let raw = 12.0 * v as f64 * f as f64;
-            let frames: Vec<_> = dec.frames().iter().map(|e| json!({"kind": e.kind, "bytes": e.len})).collect();
+            let frames: Vec<_> = dec
+                .frames()
+                .iter()
+                .map(|e| json!({"kind": e.kind, "bytes": e.len}))
+                .collect();
             let count = |k: FrameKind| dec.frames().iter().filter(|e| e.kind == k).count();
-            let mode = ["hybrid", "octree", "delta"].get(h.mode as usize).copied().unwrap_or("unknown");
+            let mode = ["hybrid", "octree", "delta"]
+                .get(h.mode as usize)
+                .copied()
+                .unwrap_or("unknown");
             let inter = (count(FrameKind::Octree) + count(FrameKind::Delta)).max(1) as f64;
             let out = json!({
                 "vertices": v, "frames": f, "triangles": h.triangle_count,
@@ -248,8 +313,16 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
                 println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
             } else {
                 println!("{}", input.display());
-                println!("  {v} vertices, {} triangles, {f} frames, mode {mode}", h.triangle_count);
-                println!("  max error {:.6e} ({:.4} % of extent {:.6})", h.max_error, 100.0 * h.max_error / h.extent, h.extent);
+                println!(
+                    "  {v} vertices, {} triangles, {f} frames, mode {mode}",
+                    h.triangle_count
+                );
+                println!(
+                    "  max error {:.6e} ({:.4} % of extent {:.6})",
+                    h.max_error,
+                    100.0 * h.max_error / h.extent,
+                    h.extent
+                );
                 println!(
                     "  {bytes} bytes ({} triangle list), ratio {:.2}:1 ({:.2}:1 positions only), {:.3} bits/vertex/frame",
                     dec.triangle_bytes(),
@@ -272,10 +345,28 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Cmd::Verify { input, original, mesh, json } => {
+        Cmd::Bench {
+            inputs,
+            generate,
+            frames,
+            devices,
+            max_error_pct,
+            mode,
+            json,
+        } => {
+            bench(inputs, generate, frames, devices, max_error_pct, mode, json)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Verify {
+            input,
+            original,
+            mesh,
+            json,
+        } => {
             let orig = io::read_animation(&original, mesh.as_deref())?;
             let mut dec = Decoder::open(&input)?;
-            if dec.vertex_count() != orig.vertex_count() || dec.frame_count() != orig.frame_count() {
+            if dec.vertex_count() != orig.vertex_count() || dec.frame_count() != orig.frame_count()
+            {
                 return Err(hymesh::Error::InvalidAnimation(format!(
                     "stream has {} vertices x {} frames, original has {} x {}",
                     dec.vertex_count(),
@@ -327,7 +418,114 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
                     (v * f) as f64 / dsecs / 1e6
                 );
             }
-            Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
+            Ok(if ok {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
         }
     }
+}
+
+fn bench(
+    inputs: Vec<PathBuf>,
+    generate: usize,
+    frames: usize,
+    devices: Vec<String>,
+    pct: f64,
+    mode: ModeArg,
+    json: bool,
+) -> Result<(), hymesh::Error> {
+    let mut sets: Vec<(String, Animation)> = Vec::new();
+    for i in &inputs {
+        sets.push((
+            i.file_stem()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned(),
+            io::read_animation(i, None)?,
+        ));
+    }
+    if generate > 0 {
+        let a = hymesh::synthetic::deforming_tube(generate, frames);
+        sets.push((format!("tube-{}k", a.vertex_count() / 1000), a));
+    }
+    if !json {
+        println!(
+            "| sequence | V x F | device | encode vertex-frames/s | wall s | fit s | check s | transfer s | entropy coding + decisions s | bytes | decode vertex-frames/s |"
+        );
+        println!("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    }
+    for (name, anim) in &sets {
+        let mut reference: Option<Vec<u8>> = None;
+        for d in &devices {
+            let device = match d.as_str() {
+                "cpu" => Device::Cpu,
+                "gpu" => Device::Gpu,
+                other => {
+                    return Err(hymesh::Error::Device(format!(
+                        "unknown device {other:?} (cpu or gpu)"
+                    )))
+                }
+            };
+            let mut opts = EncodeOptions::new(Threshold::Percent(pct));
+            opts.device = device;
+            opts.mode = match mode {
+                ModeArg::Hybrid => Mode::Hybrid,
+                ModeArg::Octree => Mode::Octree,
+                ModeArg::Delta => Mode::Delta,
+            };
+            let t0 = Instant::now();
+            let enc = Encoder::new(opts).encode(anim)?;
+            let wall = t0.elapsed().as_secs_f64();
+            if let Some(r) = &reference {
+                if *r != enc.bytes {
+                    return Err(hymesh::Error::Device(format!(
+                        "{name}: {d} produced a different file than {}",
+                        devices[0]
+                    )));
+                }
+            } else {
+                reference = Some(enc.bytes.clone());
+            }
+            let t1 = Instant::now();
+            let mut dec = Decoder::new(enc.bytes.clone())?;
+            let out = dec.decode_all()?;
+            let dsecs = t1.elapsed().as_secs_f64();
+            let e = metrics::compare(anim, &out);
+            if e.max_error > enc.stats.max_error {
+                return Err(hymesh::Error::Device(format!(
+                    "{name}: bound exceeded ({} > {})",
+                    e.max_error, enc.stats.max_error
+                )));
+            }
+            let vf = (anim.vertex_count() * anim.frame_count()) as f64;
+            let st = enc.stats.times;
+            let row = json!({
+                "sequence": name, "vertices": anim.vertex_count(), "frames": anim.frame_count(),
+                "device": enc.stats.device, "encode_vf_per_s": vf / wall, "wall_s": wall,
+                "fit_s": st.fit, "check_s": st.check, "transfer_s": st.transfer, "coding_s": enc.stats.coding_seconds,
+                "bytes": enc.bytes.len(), "decode_vf_per_s": vf / dsecs,
+            });
+            if json {
+                println!("{row}");
+            } else {
+                println!(
+                    "| {name} | {} x {} | {} | {:.3e} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {:.3e} |",
+                    anim.vertex_count(),
+                    anim.frame_count(),
+                    enc.stats.device,
+                    vf / wall,
+                    wall,
+                    st.fit,
+                    st.check,
+                    st.transfer,
+                    enc.stats.coding_seconds,
+                    enc.bytes.len(),
+                    vf / dsecs
+                );
+            }
+        }
+    }
+    Ok(())
 }

@@ -60,7 +60,14 @@ impl Default for RangeEncoder {
 
 impl RangeEncoder {
     pub fn new() -> Self {
-        RangeEncoder { low: 0, range: u32::MAX, cache: 0, cache_size: 1, out: Vec::new(), first: true }
+        RangeEncoder {
+            low: 0,
+            range: u32::MAX,
+            cache: 0,
+            cache_size: 1,
+            out: Vec::new(),
+            first: true,
+        }
     }
 
     #[inline]
@@ -135,7 +142,6 @@ impl RangeEncoder {
         }
         self.out
     }
-
 }
 
 /// Reads bits written by [`RangeEncoder`].
@@ -150,7 +156,13 @@ pub struct RangeDecoder<'a> {
 
 impl<'a> RangeDecoder<'a> {
     pub fn new(data: &'a [u8]) -> Self {
-        let mut d = RangeDecoder { data, pos: 0, range: u32::MAX, code: 0, overrun: 0 };
+        let mut d = RangeDecoder {
+            data,
+            pos: 0,
+            range: u32::MAX,
+            code: 0,
+            overrun: 0,
+        };
         for _ in 0..4 {
             d.code = (d.code << 8) | d.next_byte() as u32;
         }
@@ -261,8 +273,9 @@ mod tests {
             seed ^= seed << 5;
             seed
         };
-        let items: Vec<(usize, bool, u32)> =
-            (0..20000).map(|_| ((rnd() % 8) as usize, rnd() % 10 < 2, rnd())).collect();
+        let items: Vec<(usize, bool, u32)> = (0..20000)
+            .map(|_| ((rnd() % 8) as usize, rnd() % 10 < 2, rnd()))
+            .collect();
         let mut probs = [Prob::default(); 8];
         let mut enc = RangeEncoder::new();
         for &(c, b, raw) in &items {

@@ -1,0 +1,49 @@
+//! Generated animations for benchmarks and tests: a finely subdivided surface under a smooth
+//! deformation, of any size.
+
+use crate::animation::Animation;
+
+/// A closed, finely subdivided tube (a cylinder of `rings x segments` vertices, about
+/// `vertices` in all) that bends, twists and carries a travelling wave over `frames` frames.
+pub fn deforming_tube(vertices: usize, frames: usize) -> Animation {
+    let rings = ((vertices as f64 / 2.0).sqrt().round() as usize).max(2);
+    let segments = (vertices / rings).max(3);
+    let mut tris = Vec::with_capacity(rings * segments * 2);
+    for r in 0..rings - 1 {
+        for s in 0..segments {
+            let a = (r * segments + s) as u32;
+            let b = (r * segments + (s + 1) % segments) as u32;
+            let c = a + segments as u32;
+            let d = b + segments as u32;
+            tris.push([a, b, d]);
+            tris.push([a, d, c]);
+        }
+    }
+    let frames_v = (0..frames.max(1))
+        .map(|f| {
+            let t = f as f32 / frames.max(2) as f32;
+            let mut fr = Vec::with_capacity(rings * segments);
+            for r in 0..rings {
+                let y = r as f32 / (rings - 1) as f32 * 4.0 - 2.0;
+                let bend = 0.6 * (std::f32::consts::PI * t).sin();
+                let twist = 1.5 * t * y;
+                let wave = 0.08 * (6.0 * y - 9.0 * t).sin();
+                for s in 0..segments {
+                    let th = s as f32 / segments as f32 * std::f32::consts::TAU + twist;
+                    let rad = 0.5 + wave + 0.03 * (5.0 * th).cos();
+                    let (x, z) = (rad * th.cos(), rad * th.sin());
+                    // Bend the tube's axis into an arc.
+                    let (sb, cb) = (bend * y / 2.0).sin_cos();
+                    fr.push([x * cb + y * sb * 0.5 + 0.2 * t, -x * sb + y * cb, z]);
+                }
+            }
+            fr
+        })
+        .collect();
+    Animation {
+        triangles: tris,
+        frames: frames_v,
+        frame_rate: Some(30.0),
+        start_frame: None,
+    }
+}
