@@ -19,6 +19,8 @@ use crate::worker::{DecodedFrame, FrameSource, Window};
 
 /// Samples per pixel of the window (eframe's multisampling); the renderer's pipelines match it.
 pub const MSAA_SAMPLES: u16 = 4;
+/// Height of the bytes-per-frame plot, in points.
+const PLOT_HEIGHT: f32 = 130.0;
 /// Depth bits asked of eframe: a [`crate::renderer::DEPTH_FORMAT`] buffer.
 pub const DEPTH_BITS: u8 = 32;
 
@@ -53,9 +55,19 @@ struct Document {
 
 enum Original {
     None,
-    Loading { path: PathBuf, rx: Receiver<Result<Animation, String>> },
-    Loaded { path: PathBuf, anim: Arc<Animation>, id: u64 },
-    Failed { path: PathBuf, error: String },
+    Loading {
+        path: PathBuf,
+        rx: Receiver<Result<Animation, String>>,
+    },
+    Loaded {
+        path: PathBuf,
+        anim: Arc<Animation>,
+        id: u64,
+    },
+    Failed {
+        path: PathBuf,
+        error: String,
+    },
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -118,7 +130,11 @@ impl ViewerApp {
     /// Creates the app: installs the renderer in egui-wgpu's callback resources and opens what
     /// the command line names.
     pub fn new(cc: &eframe::CreationContext<'_>, launch: Launch) -> ViewerApp {
-        let mut settings = if launch.no_persist { Settings::default() } else { Settings::from_storage(cc.storage) };
+        let mut settings = if launch.no_persist {
+            Settings::default()
+        } else {
+            Settings::from_storage(cc.storage)
+        };
         if let Some(w) = launch.wireframe {
             settings.wireframe = w;
         }
@@ -141,7 +157,8 @@ impl ViewerApp {
             playback: Playback::new(1, 30.0),
             settings,
             doc: None,
-            open_error: (!has_renderer).then(|| "no wgpu renderer: the 3D view is unavailable".to_owned()),
+            open_error: (!has_renderer)
+                .then(|| "no wgpu renderer: the 3D view is unavailable".to_owned()),
             original: Original::None,
             shown: None,
             colors: None,
@@ -206,7 +223,11 @@ impl ViewerApp {
         self.frame_pending = self.settings.last_file.as_deref() != Some(canonical.as_path());
         self.settings.last_file = Some(canonical);
         let mesh_id = self.next_id();
-        self.doc = Some(Document { info, source, mesh_id });
+        self.doc = Some(Document {
+            info,
+            source,
+            mesh_id,
+        });
         self.shown = None;
         self.colors = None;
         self.meter = PlayMeter::default();
@@ -224,7 +245,10 @@ impl ViewerApp {
             let _ = tx.send(r);
             notify();
         });
-        self.original = Original::Loading { path: path.to_path_buf(), rx };
+        self.original = Original::Loading {
+            path: path.to_path_buf(),
+            rx,
+        };
     }
 
     fn poll_original(&mut self) {
@@ -233,12 +257,19 @@ impl ViewerApp {
             match rx.try_recv() {
                 Ok(Ok(anim)) => {
                     let id = self.next_id();
-                    self.original = Original::Loaded { path, anim: Arc::new(anim), id };
+                    self.original = Original::Loaded {
+                        path,
+                        anim: Arc::new(anim),
+                        id,
+                    };
                 }
                 Ok(Err(error)) => self.original = Original::Failed { path, error },
                 Err(TryRecvError::Empty) => {}
                 Err(TryRecvError::Disconnected) => {
-                    self.original = Original::Failed { path, error: "the loading thread stopped".into() }
+                    self.original = Original::Failed {
+                        path,
+                        error: "the loading thread stopped".into(),
+                    }
                 }
             }
         }
@@ -249,7 +280,9 @@ impl ViewerApp {
         let Original::Loaded { anim, id, .. } = &self.original else {
             return Err(String::new());
         };
-        let Some(doc) = &self.doc else { return Err(String::new()) };
+        let Some(doc) = &self.doc else {
+            return Err(String::new());
+        };
         let (v, f) = (doc.info.vertex_count(), doc.info.frame_count());
         if anim.vertex_count() != v || anim.frame_count() != f {
             return Err(format!(
@@ -271,7 +304,13 @@ impl ViewerApp {
     }
 
     fn handle_dropped_files(&mut self, ctx: &egui::Context) {
-        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).collect());
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .collect()
+        });
         for p in dropped {
             if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("hym")) {
                 self.open_stream(&p);
@@ -289,7 +328,11 @@ impl ViewerApp {
         if ctx.egui_wants_keyboard_input() {
             return;
         }
-        let keys = self.doc.as_ref().map(|d| d.info.keys.clone()).unwrap_or_default();
+        let keys = self
+            .doc
+            .as_ref()
+            .map(|d| d.info.keys.clone())
+            .unwrap_or_default();
         let n = self.playback.frame_count();
         ctx.input_mut(|i| {
             let big = i.modifiers.shift;
@@ -333,7 +376,11 @@ impl ViewerApp {
         let dt = self.last_time.map_or(0.0, |t| now - t);
         self.last_time = Some(now);
         if dt > 0.0 {
-            self.ui_fps = if self.ui_fps > 0.0 { 0.9 * self.ui_fps + 0.1 / dt } else { 1.0 / dt };
+            self.ui_fps = if self.ui_fps > 0.0 {
+                0.9 * self.ui_fps + 0.1 / dt
+            } else {
+                1.0 / dt
+            };
         }
         let was_playing = self.playback.playing;
         self.playback.tick(dt);
@@ -364,25 +411,41 @@ impl ViewerApp {
         if doc.source.error(want).is_some() {
             self.playback.pause();
         }
-        let Some(shown) = self.shown.clone() else { return };
+        let Some(shown) = self.shown.clone() else {
+            return;
+        };
         let (orig, orig_id) = match self.matching_original() {
             Ok((a, id)) => (Some(Arc::clone(a)), id),
             Err(_) => (None, 0),
         };
-        let key = ColorKey { mesh_id: doc.mesh_id, frame: shown.index, original: orig_id, opts: self.color_options() };
+        let key = ColorKey {
+            mesh_id: doc.mesh_id,
+            frame: shown.index,
+            original: orig_id,
+            opts: self.color_options(),
+        };
         if self.colors.as_ref().is_none_or(|c| c.key != key) {
             let t = doc.info.threshold();
             let o = orig.as_ref().map(|a| a.frames[shown.index].as_slice());
             let (colors, summary) = frame_colors(&shown.positions, o, t, &key.opts);
             let id = self.next_id();
-            self.colors = Some(Colors { key, id, colors: Arc::new(colors), summary });
+            self.colors = Some(Colors {
+                key,
+                id,
+                colors: Arc::new(colors),
+                summary,
+            });
         }
     }
 
     fn top_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             ui.label("Stream");
-            let r = ui.add(egui::TextEdit::singleline(&mut self.stream_text).hint_text("path to a .hym file").desired_width(320.0));
+            let r = ui.add(
+                egui::TextEdit::singleline(&mut self.stream_text)
+                    .hint_text("path to a .hym file")
+                    .desired_width(320.0),
+            );
             let enter = r.lost_focus() && ui.input(|i| i.key_pressed(Key::Enter));
             if ui.button("Open").clicked() || enter {
                 let p = PathBuf::from(self.stream_text.trim());
@@ -416,11 +479,17 @@ impl ViewerApp {
                 });
             }
             Original::Failed { path, error } => {
-                ui.colored_label(Color32::from_rgb(255, 110, 100), format!("original {}: {error}", path.display()));
+                ui.colored_label(
+                    Color32::from_rgb(255, 110, 100),
+                    format!("original {}: {error}", path.display()),
+                );
             }
             Original::Loaded { path, anim, .. } => match self.matching_original() {
                 Err(e) if !e.is_empty() => {
-                    ui.colored_label(Color32::from_rgb(255, 110, 100), format!("original {}: {e}", path.display()));
+                    ui.colored_label(
+                        Color32::from_rgb(255, 110, 100),
+                        format!("original {}: {e}", path.display()),
+                    );
                 }
                 _ => {
                     ui.label(
@@ -439,24 +508,48 @@ impl ViewerApp {
     }
 
     fn transport(&mut self, ui: &mut egui::Ui) {
-        let keys = self.doc.as_ref().map(|d| d.info.keys.clone()).unwrap_or_default();
+        let keys = self
+            .doc
+            .as_ref()
+            .map(|d| d.info.keys.clone())
+            .unwrap_or_default();
         let n = self.playback.frame_count();
         ui.horizontal(|ui| {
-            if ui.button("|<").on_hover_text("previous key frame (Page Up)").clicked() {
+            if ui
+                .button("|<")
+                .on_hover_text("previous key frame (Page Up)")
+                .clicked()
+            {
                 let f = prev_key(&keys, self.playback.frame());
                 self.seek(f);
             }
-            if ui.button("<").on_hover_text("step back (←)").clicked() {
+            if ui.button("<").on_hover_text("step back (Left)").clicked() {
                 self.playback.step(-1);
             }
-            let label = if self.playback.playing { "Pause" } else { " Play " };
-            if ui.button(label).on_hover_text("play / pause (Space)").clicked() {
+            let label = if self.playback.playing {
+                "Pause"
+            } else {
+                " Play "
+            };
+            if ui
+                .button(label)
+                .on_hover_text("play / pause (Space)")
+                .clicked()
+            {
                 self.playback.toggle();
             }
-            if ui.button(">").on_hover_text("step forward (→)").clicked() {
+            if ui
+                .button(">")
+                .on_hover_text("step forward (Right)")
+                .clicked()
+            {
                 self.playback.step(1);
             }
-            if ui.button(">|").on_hover_text("next key frame (Page Down)").clicked() {
+            if ui
+                .button(">|")
+                .on_hover_text("next key frame (Page Down)")
+                .clicked()
+            {
                 let f = next_key(&keys, self.playback.frame());
                 self.seek(f);
             }
@@ -468,7 +561,12 @@ impl ViewerApp {
             let mut speed = self.playback.speed();
             ui.label("speed");
             if ui
-                .add(egui::Slider::new(&mut speed, SPEED_RANGE.0..=SPEED_RANGE.1).logarithmic(true).suffix("×").max_decimals(2))
+                .add(
+                    egui::Slider::new(&mut speed, SPEED_RANGE.0..=SPEED_RANGE.1)
+                        .logarithmic(true)
+                        .suffix("×")
+                        .max_decimals(2),
+                )
                 .changed()
             {
                 self.playback.set_speed(speed);
@@ -478,7 +576,13 @@ impl ViewerApp {
             ui.separator();
             let mut f = self.playback.frame();
             ui.spacing_mut().slider_width = (ui.available_width() - 90.0).max(100.0);
-            if ui.add(egui::Slider::new(&mut f, 0..=n.saturating_sub(1)).text(format!("/ {}", n.saturating_sub(1)))).changed() {
+            if ui
+                .add(
+                    egui::Slider::new(&mut f, 0..=n.saturating_sub(1))
+                        .text(format!("/ {}", n.saturating_sub(1))),
+                )
+                .changed()
+            {
                 self.seek(f);
             }
         });
@@ -501,15 +605,26 @@ impl ViewerApp {
         for (a, b, k) in kind_runs(&kinds) {
             let (x0, _) = frame_span(a, strip.left(), strip.width(), n);
             let (_, x1) = frame_span(b - 1, strip.left(), strip.width(), n);
-            p.rect_filled(Rect::from_x_y_ranges(x0..=x1, strip.y_range()), 0.0, kind_color(k));
+            p.rect_filled(
+                Rect::from_x_y_ranges(x0..=x1, strip.y_range()),
+                0.0,
+                kind_color(k),
+            );
         }
         for &f in &cached {
             let (x0, x1) = frame_span(f, strip.left(), strip.width(), n);
-            p.rect_filled(Rect::from_x_y_ranges(x0..=x1.max(x0 + 1.0), strip.bottom() + 2.0..=rect.bottom()), 0.0, Color32::from_gray(150));
+            p.rect_filled(
+                Rect::from_x_y_ranges(x0..=x1.max(x0 + 1.0), strip.bottom() + 2.0..=rect.bottom()),
+                0.0,
+                Color32::from_gray(150),
+            );
         }
         let (x0, x1) = frame_span(current, strip.left(), strip.width(), n);
         let xc = (x0 + x1) / 2.0;
-        p.line_segment([egui::pos2(xc, rect.top()), egui::pos2(xc, rect.bottom())], Stroke::new(2.0, Color32::WHITE));
+        p.line_segment(
+            [egui::pos2(xc, rect.top()), egui::pos2(xc, rect.bottom())],
+            Stroke::new(2.0, Color32::WHITE),
+        );
         if let Some(pos) = resp.interact_pointer_pos() {
             if resp.clicked() || resp.dragged() {
                 seek_to = frame_at(pos.x, strip.left(), strip.width(), n);
@@ -530,11 +645,16 @@ impl ViewerApp {
                 FrameKind::Octree => 1,
                 FrameKind::Delta => 2,
             };
-            bars[i].push(egui_plot::Bar::new(f as f64, e.len as f64).width(1.0).stroke(Stroke::NONE).fill(kind_color(e.kind)));
+            bars[i].push(
+                egui_plot::Bar::new(f as f64, e.len as f64)
+                    .width(1.0)
+                    .stroke(Stroke::NONE)
+                    .fill(kind_color(e.kind)),
+            );
         }
         let [key, oct, del] = bars;
         let resp = egui_plot::Plot::new("bytes per frame")
-            .height(ui.available_height().max(60.0))
+            .height(PLOT_HEIGHT)
             .allow_zoom(false)
             .allow_drag(false)
             .allow_scroll(false)
@@ -546,12 +666,20 @@ impl ViewerApp {
             .y_axis_label("bytes")
             .legend(egui_plot::Legend::default().position(egui_plot::Corner::RightTop))
             .show(ui, |pu| {
-                for (name, bars, kind) in [("key", key, FrameKind::Key), ("octree", oct, FrameKind::Octree), ("delta", del, FrameKind::Delta)] {
+                for (name, bars, kind) in [
+                    ("key", key, FrameKind::Key),
+                    ("octree", oct, FrameKind::Octree),
+                    ("delta", del, FrameKind::Delta),
+                ] {
                     if !bars.is_empty() {
                         pu.bar_chart(egui_plot::BarChart::new(name, bars).color(kind_color(kind)));
                     }
                 }
-                pu.vline(egui_plot::VLine::new("current frame", current as f64).color(Color32::WHITE).width(1.5));
+                pu.vline(
+                    egui_plot::VLine::new("current frame", current as f64)
+                        .color(Color32::WHITE)
+                        .width(1.5),
+                );
                 pu.pointer_coordinate()
             });
         if resp.response.clicked() || resp.response.dragged() {
@@ -615,9 +743,11 @@ impl ViewerApp {
                         ui.label("–");
                     }
                     ui.end_row();
-                    ui.label("display");
-                    ui.label(format!("{:.0} fps", self.ui_fps));
-                    ui.end_row();
+                    if self.playback.playing {
+                        ui.label("display");
+                        ui.label(format!("{:.0} fps", self.ui_fps));
+                        ui.end_row();
+                    }
                     if self.meter.shown + self.meter.late > 0 {
                         ui.label("played");
                         ui.label(format!("{} frames on time, {} late", self.meter.shown, self.meter.late));
@@ -642,7 +772,7 @@ impl ViewerApp {
             ui.label(
                 egui::RichText::new(
                     "drag: orbit · right/middle drag or shift+drag: pan · wheel: zoom\n\
-                     Space: play/pause · ←/→: step (shift: 10) · PgUp/PgDn or ↑/↓: key frames · Home/End",
+                     Space: play/pause · Left/Right: step (shift: 10) · PgUp/PgDn or Up/Down: key frames · Home/End",
                 )
                 .weak()
                 .small(),
@@ -661,25 +791,38 @@ impl ViewerApp {
             return;
         }
         ui.checkbox(&mut self.settings.heatmap, "heatmap (H)");
-        egui::ComboBox::from_label("colour map").selected_text(self.settings.colormap.name()).show_ui(ui, |ui| {
-            for m in ColorMap::ALL {
-                ui.selectable_value(&mut self.settings.colormap, m, m.name());
-            }
-        });
+        egui::ComboBox::from_label("colour map")
+            .selected_text(self.settings.colormap.name())
+            .show_ui(ui, |ui| {
+                for m in ColorMap::ALL {
+                    ui.selectable_value(&mut self.settings.colormap, m, m.name());
+                }
+            });
         legend(ui, self.settings.colormap, t);
         if let Some(s) = self.colors.as_ref().and_then(|c| c.summary) {
             egui::Grid::new("errors").num_columns(2).show(ui, |ui| {
                 ui.label("max error");
-                ui.label(format!("{}  ({:.1} % of T)", format_distance(s.max), 100.0 * s.max / t));
+                ui.label(format!(
+                    "{}  ({:.1} % of T)",
+                    format_distance(s.max),
+                    100.0 * s.max / t
+                ));
                 ui.end_row();
                 ui.label("RMS error");
-                ui.label(format!("{}  ({:.1} % of T)", format_distance(s.rms), 100.0 * s.rms / t));
+                ui.label(format!(
+                    "{}  ({:.1} % of T)",
+                    format_distance(s.rms),
+                    100.0 * s.rms / t
+                ));
                 ui.end_row();
                 ui.label("above T");
                 if s.above_threshold == 0 {
                     ui.label("none (as guaranteed)");
                 } else {
-                    ui.colored_label(Color32::from_rgb(255, 110, 100), format!("{} vertices!", s.above_threshold));
+                    ui.colored_label(
+                        Color32::from_rgb(255, 110, 100),
+                        format!("{} vertices!", s.above_threshold),
+                    );
                 }
                 ui.end_row();
             });
@@ -697,12 +840,19 @@ impl ViewerApp {
 
     fn view_3d(&mut self, ui: &mut egui::Ui) {
         let (rect, resp) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
-        ui.painter().rect_filled(rect, 0.0, Color32::from_rgb(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2]));
+        ui.painter().rect_filled(
+            rect,
+            0.0,
+            Color32::from_rgb(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2]),
+        );
         let aspect = rect.width() / rect.height().max(1.0);
         let cam = &mut self.settings.camera;
         let shift = ui.input(|i| i.modifiers.shift);
         let d = resp.drag_delta();
-        if resp.dragged_by(PointerButton::Secondary) || resp.dragged_by(PointerButton::Middle) || (shift && resp.dragged_by(PointerButton::Primary)) {
+        if resp.dragged_by(PointerButton::Secondary)
+            || resp.dragged_by(PointerButton::Middle)
+            || (shift && resp.dragged_by(PointerButton::Primary))
+        {
             cam.pan(d.x, d.y, rect.height());
         } else if resp.dragged_by(PointerButton::Primary) {
             cam.orbit(d.x, d.y);
@@ -721,29 +871,52 @@ impl ViewerApp {
         }
         if self.frame_pending {
             // Frame the frame under the playhead (not a stale one still on screen while it decodes).
-            let current = self.shown.as_ref().filter(|f| self.playback.playing || f.index == self.playback.frame());
+            let current = self
+                .shown
+                .as_ref()
+                .filter(|f| self.playback.playing || f.index == self.playback.frame());
             if let Some((c, r)) = current.and_then(|f| crate::mesh::bounding_sphere(&f.positions)) {
                 self.settings.camera.frame(c, r, aspect);
                 self.frame_pending = false;
             }
         }
         let scene = match (&self.doc, &self.shown, &self.colors) {
-            (Some(doc), Some(f), Some(c)) => Some(scene_frame(&doc.info, doc.mesh_id, f, c.id, Arc::clone(&c.colors))),
+            (Some(doc), Some(f), Some(c)) => Some(scene_frame(
+                &doc.info,
+                doc.mesh_id,
+                f,
+                c.id,
+                Arc::clone(&c.colors),
+            )),
             _ => None,
         };
         if self.has_renderer {
-            let view = ViewParams::from_camera(&self.settings.camera, aspect, self.settings.wireframe);
-            ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, ViewCallback { scene, view }));
+            let view =
+                ViewParams::from_camera(&self.settings.camera, aspect, self.settings.wireframe);
+            ui.painter().add(egui_wgpu::Callback::new_paint_callback(
+                rect,
+                ViewCallback { scene, view },
+            ));
         }
         // Overlays: frame number and kind, and any decoding error for it.
         if let Some(doc) = &self.doc {
             let f = self.playback.frame();
             let kind = doc.info.frames[f].kind;
-            let mut text = format!("frame {f} / {}  ·  {}", doc.info.frame_count() - 1, kind.name());
+            let mut text = format!(
+                "frame {f} / {}  ·  {}",
+                doc.info.frame_count() - 1,
+                kind.name()
+            );
             if self.shown.as_ref().is_some_and(|s| s.index != f) {
                 text.push_str("  ·  decoding…");
             }
-            ui.painter().text(rect.left_top() + Vec2::new(10.0, 8.0), egui::Align2::LEFT_TOP, text, egui::FontId::proportional(15.0), Color32::from_gray(230));
+            ui.painter().text(
+                rect.left_top() + Vec2::new(10.0, 8.0),
+                egui::Align2::LEFT_TOP,
+                text,
+                egui::FontId::proportional(15.0),
+                Color32::from_gray(230),
+            );
             if let Some(e) = doc.source.error(f) {
                 ui.painter().text(
                     rect.left_top() + Vec2::new(10.0, 30.0),
@@ -754,12 +927,20 @@ impl ViewerApp {
                 );
             }
         } else {
-            ui.painter().text(rect.center(), egui::Align2::CENTER_CENTER, "open a .hym stream", egui::FontId::proportional(20.0), Color32::from_gray(160));
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "open a .hym stream",
+                egui::FontId::proportional(20.0),
+                Color32::from_gray(160),
+            );
         }
     }
 
     fn screenshot_step(&mut self, ctx: &egui::Context, now: f64) {
-        let Some(s) = &mut self.screenshot else { return };
+        let Some(s) = &mut self.screenshot else {
+            return;
+        };
         if let Some(res) = s.done.lock().unwrap_or_else(|e| e.into_inner()).take() {
             match res {
                 Ok(()) => eprintln!("hymesh-viewer: saved screenshot {}", s.path.display()),
@@ -806,15 +987,39 @@ fn legend(ui: &mut egui::Ui, map: ColorMap, threshold: f64) {
         let c = map.sample((i as f32 + 0.5) / steps as f32);
         let x0 = bar.left() + bar.width() * i as f32 / steps as f32;
         let x1 = bar.left() + bar.width() * (i + 1) as f32 / steps as f32 + 0.5;
-        p.rect_filled(Rect::from_x_y_ranges(x0..=x1, bar.y_range()), 0.0, Color32::from_rgb(c[0], c[1], c[2]));
+        p.rect_filled(
+            Rect::from_x_y_ranges(x0..=x1, bar.y_range()),
+            0.0,
+            Color32::from_rgb(c[0], c[1], c[2]),
+        );
     }
     for (i, v) in legend_ticks(threshold, 4).into_iter().enumerate() {
         let x = bar.left() + bar.width() * i as f32 / 4.0;
-        p.line_segment([egui::pos2(x, bar.bottom()), egui::pos2(x, bar.bottom() + 4.0)], Stroke::new(1.0, Color32::GRAY));
-        let label = if i == 4 { format!("{} = T", format_distance(v)) } else { format_distance(v) };
-        let align = if i == 4 { egui::Align2::RIGHT_TOP } else { egui::Align2::CENTER_TOP };
+        p.line_segment(
+            [
+                egui::pos2(x, bar.bottom()),
+                egui::pos2(x, bar.bottom() + 4.0),
+            ],
+            Stroke::new(1.0, Color32::GRAY),
+        );
+        let label = if i == 4 {
+            format!("{} = T", format_distance(v))
+        } else {
+            format_distance(v)
+        };
+        let align = if i == 4 {
+            egui::Align2::RIGHT_TOP
+        } else {
+            egui::Align2::CENTER_TOP
+        };
         let x = if i == 4 { x + 14.0 } else { x };
-        p.text(egui::pos2(x, bar.bottom() + 5.0), align, label, egui::FontId::proportional(11.0), ui.visuals().text_color());
+        p.text(
+            egui::pos2(x, bar.bottom() + 5.0),
+            align,
+            label,
+            egui::FontId::proportional(11.0),
+            ui.visuals().text_color(),
+        );
     }
 }
 
@@ -827,8 +1032,16 @@ fn format_bytes(n: usize) -> String {
 }
 
 fn save_color_image(img: &egui::ColorImage, path: &Path) -> Result<(), String> {
-    let rgba: Vec<u8> = img.pixels.iter().flat_map(|c| c.to_srgba_unmultiplied()).collect();
-    let image = crate::offscreen::Image { width: img.size[0] as u32, height: img.size[1] as u32, rgba };
+    let rgba: Vec<u8> = img
+        .pixels
+        .iter()
+        .flat_map(|c| c.to_srgba_unmultiplied())
+        .collect();
+    let image = crate::offscreen::Image {
+        width: img.size[0] as u32,
+        height: img.size[1] as u32,
+        rgba,
+    };
     image.save_png(path)
 }
 
@@ -846,27 +1059,38 @@ impl eframe::App for ViewerApp {
             self.top_bar(ui);
             ui.add_space(2.0);
         });
-        egui::Panel::bottom("timeline").resizable(true).default_size(190.0).min_size(120.0).show(ui, |ui| {
-            ui.add_space(4.0);
-            self.transport(ui);
-            self.timeline(ui);
-        });
-        egui::Panel::right("side").resizable(true).default_size(330.0).min_size(240.0).show(ui, |ui| {
-            self.side_panel(ui);
-        });
+        egui::Panel::bottom("timeline")
+            .resizable(false)
+            .show(ui, |ui| {
+                ui.add_space(4.0);
+                self.transport(ui);
+                self.timeline(ui);
+            });
+        egui::Panel::right("side")
+            .resizable(true)
+            .default_size(330.0)
+            .min_size(240.0)
+            .show(ui, |ui| {
+                self.side_panel(ui);
+            });
         egui::CentralPanel::no_frame().show(ui, |ui| {
             self.view_3d(ui);
         });
 
         if ctx.input(|i| !i.raw.hovered_files.is_empty()) {
             let r = ctx.content_rect();
-            ctx.layer_painter(egui::LayerId::new(egui::Order::Foreground, egui::Id::unique("hymesh-viewer drop overlay")))
-                .rect_filled(r, 0.0, Color32::from_black_alpha(140));
+            ctx.layer_painter(egui::LayerId::new(
+                egui::Order::Foreground,
+                egui::Id::unique("hymesh-viewer drop overlay"),
+            ))
+            .rect_filled(r, 0.0, Color32::from_black_alpha(140));
         }
 
         self.screenshot_step(&ctx, now);
         if self.playback.playing {
-            ctx.request_repaint_after(Duration::from_secs_f64(self.playback.time_to_next_frame().clamp(0.001, 0.1)));
+            ctx.request_repaint_after(Duration::from_secs_f64(
+                self.playback.time_to_next_frame().clamp(0.001, 0.1),
+            ));
         }
     }
 
