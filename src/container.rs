@@ -27,6 +27,8 @@ pub enum FrameKind {
     Octree,
     /// Delta coder.
     Delta,
+    /// Space-time predictive coder (`predict.rs`).
+    Predict,
 }
 
 impl FrameKind {
@@ -35,6 +37,7 @@ impl FrameKind {
             FrameKind::Key => 0,
             FrameKind::Octree => 1,
             FrameKind::Delta => 2,
+            FrameKind::Predict => 3,
         }
     }
     fn from_bits(b: u64) -> Option<Self> {
@@ -42,6 +45,7 @@ impl FrameKind {
             0 => Some(FrameKind::Key),
             1 => Some(FrameKind::Octree),
             2 => Some(FrameKind::Delta),
+            3 => Some(FrameKind::Predict),
             _ => None,
         }
     }
@@ -50,6 +54,7 @@ impl FrameKind {
             FrameKind::Key => "key",
             FrameKind::Octree => "octree",
             FrameKind::Delta => "delta",
+            FrameKind::Predict => "predict",
         }
     }
 }
@@ -69,7 +74,7 @@ pub struct Header {
     pub lattice_origin: [f64; 3],
     pub lattice_unit: f64,
     pub lattice_r2: u32,
-    /// Encoder mode that wrote the stream (informational): 0 hybrid, 1 octree, 2 delta.
+    /// Encoder mode that wrote the stream (informational): 0 hybrid, 1 octree, 2 delta, 3 best.
     pub mode: u8,
     pub frame_rate: Option<f32>,
     pub start_frame: Option<f32>,
@@ -155,11 +160,7 @@ impl Writer {
         out.extend_from_slice(&(triangles.len() as u32).to_le_bytes());
         out.extend_from_slice(&crc(triangles).to_le_bytes());
         out.extend_from_slice(triangles);
-        Writer {
-            out,
-            index: Vec::new(),
-            frames: 0,
-        }
+        Writer { out, index: Vec::new(), frames: 0 }
     }
 
     /// Appends one frame.
@@ -168,10 +169,7 @@ impl Writer {
             self.index.push((self.frames, self.out.len() as u64));
         }
         let at = self.out.len();
-        put_varint(
-            &mut self.out,
-            ((payload.len() as u64) << 2) | kind.to_bits(),
-        );
+        put_varint(&mut self.out, ((payload.len() as u64) << 2) | kind.to_bits());
         let c = frame_crc(&self.out[at..], payload);
         self.out.extend_from_slice(&c.to_le_bytes());
         self.out.extend_from_slice(payload);
@@ -182,8 +180,7 @@ impl Writer {
     pub fn finish(mut self) -> Vec<u8> {
         let at = self.out.len() as u64;
         let start = self.out.len();
-        self.out
-            .extend_from_slice(&(self.index.len() as u32).to_le_bytes());
+        self.out.extend_from_slice(&(self.index.len() as u32).to_le_bytes());
         for &(f, o) in &self.index {
             self.out.extend_from_slice(&f.to_le_bytes());
             self.out.extend_from_slice(&o.to_le_bytes());
@@ -207,10 +204,7 @@ impl<'a> Cursor<'a> {
             return Err(Error::corrupt(
                 self.pos as u64,
                 None,
-                format!(
-                    "truncated: {what} needs {n} bytes, {} left",
-                    self.b.len() - self.pos
-                ),
+                format!("truncated: {what} needs {n} bytes, {} left", self.b.len() - self.pos),
             ));
         }
         let s = &self.b[self.pos..self.pos + n];
@@ -242,17 +236,15 @@ impl<'a> Cursor<'a> {
                 return Ok(v);
             }
         }
-        Err(Error::corrupt(
-            start as u64,
-            None,
-            format!("{w}: varint longer than 10 bytes"),
-        ))
+        Err(Error::corrupt(start as u64, None, format!("{w}: varint longer than 10 bytes")))
     }
 }
 
-/// Parses the header, triangle block location and frame table of a stream. Frame payloads are
-/// located, not checked: their checksums are verified when decoded.
-pub fn parse(bytes: &[u8]) -> Result<Layout> {
+/// Where the triangle block lies: offset, length, checksum.
+type TriangleBlock = (u64, u32, u32);
+
+/// Parses the header and locates the triangle block; returns a cursor at frame 0.
+fn parse_head(bytes: &[u8]) -> Result<(Header, TriangleBlock, Cursor<'_>)> {
     let mut c = Cursor { b: bytes, pos: 0 };
     let magic = c.take(8, "magic")?;
     if magic != MAGIC {
@@ -260,27 +252,17 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
     }
     let version = c.u16("version")?;
     if version != VERSION {
-        return Err(Error::Unsupported(format!(
-            "format version {version}; this build reads version {VERSION}"
-        )));
+        return Err(Error::Unsupported(format!("format version {version}; this build reads version {VERSION}")));
     }
     let hlen = c.u16("header length")? as usize;
     if hlen < HEADER_LEN {
-        return Err(Error::corrupt(
-            10,
-            None,
-            format!("header length {hlen}, expected at least {HEADER_LEN}"),
-        ));
+        return Err(Error::corrupt(10, None, format!("header length {hlen}, expected at least {HEADER_LEN}")));
     }
     let hstart = c.pos;
     let hb = c.take(hlen, "header")?;
     let stored = c.u32("header checksum")?;
     if crc(&bytes[..hstart + hlen]) != stored {
-        return Err(Error::corrupt(
-            hstart as u64,
-            None,
-            "header checksum mismatch",
-        ));
+        return Err(Error::corrupt(hstart as u64, None, "header checksum mismatch"));
     }
     let mut h = Cursor { b: hb, pos: 0 };
     let vertex_count = h.u32("")?;
@@ -312,19 +294,13 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
     };
     let bad = |m: String| Err(Error::corrupt(hstart as u64, None, m));
     if vertex_count == 0 || vertex_count > MAX_VERTICES {
-        return bad(format!(
-            "vertex count {vertex_count} outside 1..={MAX_VERTICES}"
-        ));
+        return bad(format!("vertex count {vertex_count} outside 1..={MAX_VERTICES}"));
     }
     if frame_count == 0 || frame_count > MAX_FRAMES {
-        return bad(format!(
-            "frame count {frame_count} outside 1..={MAX_FRAMES}"
-        ));
+        return bad(format!("frame count {frame_count} outside 1..={MAX_FRAMES}"));
     }
     if triangle_count > MAX_TRIANGLES {
-        return bad(format!(
-            "triangle count {triangle_count} above {MAX_TRIANGLES}"
-        ));
+        return bad(format!("triangle count {triangle_count} above {MAX_TRIANGLES}"));
     }
     if !(max_error.is_finite() && max_error > 0.0 && lattice_unit.is_finite() && lattice_unit > 0.0)
         || lattice_origin.iter().any(|o| !o.is_finite())
@@ -334,9 +310,13 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
     // Every frame costs at least 5 bytes (length, checksum): reject counts the file cannot hold.
     let rest = (bytes.len() - c.pos) as u64;
     if frame_count as u64 * 5 > rest {
-        return bad(format!(
-            "header claims {frame_count} frames, but only {rest} bytes follow"
-        ));
+        return bad(format!("header claims {frame_count} frames, but only {rest} bytes follow"));
+    }
+    // Frame 0 is a key frame, which needs a byte per 256 vertices (see `parse_frame`). Checked here
+    // too, so that a decoder that cannot locate frame 0 (`parse_tolerant`) still never sizes its
+    // vertex arrays by an unchecked count.
+    if vertex_count as u64 > rest * 256 + 1024 {
+        return bad(format!("header claims {vertex_count} vertices, but only {rest} bytes follow"));
     }
     let triangles_len = c.u32("triangle block length")?;
     let triangles_crc = c.u32("triangle block checksum")?;
@@ -350,52 +330,46 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
             format!("header claims {triangle_count} triangles, block holds {triangles_len} bytes"),
         ));
     }
+    Ok((header, (triangles_offset, triangles_len, triangles_crc), c))
+}
+
+/// Reads frame `f`'s length-and-kind word and checksum at the cursor and steps over its payload.
+fn parse_frame(c: &mut Cursor<'_>, f: usize, vertex_count: u32) -> Result<FrameEntry> {
+    let at = c.pos as u64;
+    let word = c.varint("frame length").map_err(|e| with_frame(e, f))?;
+    let kind = FrameKind::from_bits(word & 3)
+        .ok_or_else(|| Error::corrupt(at, Some(f), format!("unknown frame kind {}", word & 3)))?;
+    if f == 0 && kind != FrameKind::Key {
+        return Err(Error::corrupt(at, Some(0), "frame 0 is not a key frame"));
+    }
+    let len = word >> 2;
+    if len > u32::MAX as u64 {
+        return Err(Error::corrupt(at, Some(f), format!("frame length {len} too large")));
+    }
+    let crc = c.u32("frame checksum").map_err(|e| with_frame(e, f))?;
+    let offset = c.pos as u64;
+    c.take(len as usize, "frame payload").map_err(|e| with_frame(e, f))?;
+    if kind == FrameKind::Key && len * 256 + 1024 < vertex_count as u64 {
+        return Err(Error::corrupt(at, Some(f), format!("key frame of {len} bytes cannot hold {vertex_count} vertices")));
+    }
+    Ok(FrameEntry { kind, offset, len: len as u32, crc, start: at })
+}
+
+/// Parses the header, triangle block location and frame table of a stream. Frame payloads are
+/// located, not checked: their checksums are verified when decoded. Any damage to the structure
+/// (a length word, the index, the trailer) is an error; [`parse_tolerant`] recovers from it.
+pub fn parse(bytes: &[u8]) -> Result<Layout> {
+    let (header, (triangles_offset, triangles_len, triangles_crc), mut c) = parse_head(bytes)?;
+    let frame_count = header.frame_count;
     let mut frames = Vec::with_capacity(frame_count as usize);
     for f in 0..frame_count as usize {
-        let at = c.pos as u64;
-        let word = c.varint("frame length").map_err(|e| with_frame(e, f))?;
-        let kind = FrameKind::from_bits(word & 3).ok_or_else(|| {
-            Error::corrupt(at, Some(f), format!("unknown frame kind {}", word & 3))
-        })?;
-        if f == 0 && kind != FrameKind::Key {
-            return Err(Error::corrupt(at, Some(0), "frame 0 is not a key frame"));
-        }
-        let len = word >> 2;
-        if len > u32::MAX as u64 {
-            return Err(Error::corrupt(
-                at,
-                Some(f),
-                format!("frame length {len} too large"),
-            ));
-        }
-        let crc = c.u32("frame checksum").map_err(|e| with_frame(e, f))?;
-        let offset = c.pos as u64;
-        c.take(len as usize, "frame payload")
-            .map_err(|e| with_frame(e, f))?;
-        if kind == FrameKind::Key && len * 256 + 1024 < vertex_count as u64 {
-            return Err(Error::corrupt(
-                at,
-                Some(f),
-                format!("key frame of {len} bytes cannot hold {vertex_count} vertices"),
-            ));
-        }
-        frames.push(FrameEntry {
-            kind,
-            offset,
-            len: len as u32,
-            crc,
-            start: at,
-        });
+        frames.push(parse_frame(&mut c, f, header.vertex_count)?);
     }
     // Index and trailer.
     let index_at = c.pos as u64;
     let n = c.u32("index count")?;
     if n > frame_count {
-        return Err(Error::corrupt(
-            index_at,
-            None,
-            format!("index lists {n} key frames of {frame_count} frames"),
-        ));
+        return Err(Error::corrupt(index_at, None, format!("index lists {n} key frames of {frame_count} frames")));
     }
     let mut index = Vec::with_capacity(n as usize);
     for _ in 0..n {
@@ -417,38 +391,173 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
             format!("{} unexpected bytes after the trailer", bytes.len() - c.pos),
         ));
     }
-    let keys: Vec<(u32, u64)> = frames
-        .iter()
-        .enumerate()
-        .filter(|(_, e)| e.kind == FrameKind::Key)
-        .map(|(i, e)| (i as u32, e.start))
-        .collect();
+    let keys: Vec<(u32, u64)> =
+        frames.iter().enumerate().filter(|(_, e)| e.kind == FrameKind::Key).map(|(i, e)| (i as u32, e.start)).collect();
     if keys != index {
-        return Err(Error::corrupt(
-            index_at,
-            None,
-            "key-frame index disagrees with the frames",
-        ));
+        return Err(Error::corrupt(index_at, None, "key-frame index disagrees with the frames"));
     }
-    Ok(Layout {
-        header,
-        triangles_offset,
-        triangles_len,
-        triangles_crc,
-        frames,
-        index,
-    })
+    Ok(Layout { header, triangles_offset, triangles_len, triangles_crc, frames, index })
 }
 
 fn with_frame(e: Error, f: usize) -> Error {
     match e {
-        Error::Corrupt {
-            offset, message, ..
-        } => Error::Corrupt {
-            offset,
-            frame: Some(f),
-            message,
-        },
+        Error::Corrupt { offset, message, .. } => Error::Corrupt { offset, frame: Some(f), message },
         e => e,
     }
+}
+
+/// Something wrong in a stream: where (byte offset, and the frame when there is one) and what.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Damage {
+    pub offset: u64,
+    pub frame: Option<usize>,
+    pub message: String,
+}
+
+impl Damage {
+    /// The same thing as an [`Error::Corrupt`].
+    pub fn to_error(&self) -> Error {
+        Error::corrupt(self.offset, self.frame, self.message.clone())
+    }
+}
+
+impl From<&Error> for Damage {
+    fn from(e: &Error) -> Damage {
+        match e {
+            Error::Corrupt { offset, frame, message } => {
+                Damage { offset: *offset, frame: *frame, message: message.clone() }
+            }
+            e => Damage { offset: 0, frame: None, message: e.to_string() },
+        }
+    }
+}
+
+impl std::fmt::Display for Damage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.to_error().fmt(f)
+    }
+}
+
+/// A run of frames that cannot be decoded: the first is damaged (or cannot be located), the others
+/// depend on it; `frames.end` is the next key frame (or the frame count).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LostRange {
+    pub frames: std::ops::Range<usize>,
+    /// Why `frames.start` is lost.
+    pub cause: Damage,
+}
+
+/// What [`parse_tolerant`] found wrong with a stream besides what [`Layout`] describes.
+#[derive(Clone, Debug, Default)]
+pub struct Recovery {
+    /// Frames whose place in the file is unknown (their entries in [`Layout::frames`] are
+    /// placeholders), sorted and disjoint.
+    pub unlocated: Vec<LostRange>,
+    /// Every damage found in the structure, in file order; empty for an intact stream.
+    pub damage: Vec<Damage>,
+}
+
+/// Reads the key-frame index through the trailer, checking its checksum and that it is plausible
+/// (frame 0 first at `frames_start`, frames and offsets increasing, offsets before the index).
+/// Returns the entries and the index's offset.
+fn read_index(bytes: &[u8], frames_start: usize, frame_count: u32) -> Result<(Vec<(u32, u64)>, usize)> {
+    let len = bytes.len();
+    if len < frames_start + 20 || bytes[len - 4..] != TRAILER_MAGIC {
+        return Err(Error::corrupt(len.saturating_sub(12) as u64, None, "no trailer (truncated or damaged end)"));
+    }
+    let pointer = u64::from_le_bytes(bytes[len - 12..len - 4].try_into().unwrap());
+    let bad = |m: &str| Error::corrupt(pointer.min(len as u64), None, m.to_string());
+    if pointer < frames_start as u64 || pointer > (len - 20) as u64 {
+        return Err(bad("trailer points outside the file"));
+    }
+    let at = pointer as usize;
+    let n = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+    if n == 0 || n > frame_count || at as u64 + 8 + 12 * n as u64 != (len - 12) as u64 {
+        return Err(bad("index size disagrees with the trailer"));
+    }
+    let mut c = Cursor { b: &bytes[..len - 12], pos: at + 4 };
+    let mut index = Vec::with_capacity(n as usize);
+    for _ in 0..n {
+        index.push((c.u32("index entry")?, c.u64("index entry")?));
+    }
+    if crc(&bytes[at..c.pos]) != c.u32("index checksum")? {
+        return Err(bad("index checksum mismatch"));
+    }
+    let ordered = index.windows(2).all(|w| w[0].0 < w[1].0 && w[0].1 < w[1].1);
+    if index[0] != (0, frames_start as u64) || !ordered || index[n as usize - 1].0 >= frame_count || index[n as usize - 1].1 >= pointer {
+        return Err(bad("key-frame index is inconsistent"));
+    }
+    Ok((index, at))
+}
+
+/// Like [`parse`], but recovers from damage after the header and the triangle block, so that every
+/// frame outside the damaged key-frame intervals can still be decoded:
+///
+/// - the index (found through the trailer, with its own checksum) gives every key frame's offset,
+///   so each key-frame interval is parsed on its own: a damaged length word loses the frames from
+///   it to the next key frame, nothing else;
+/// - without a usable index (truncated file, damaged index or trailer) the frames are parsed in
+///   order, and a damaged length word loses every frame after it.
+///
+/// Frames that cannot be located get placeholder entries (`start`, `offset` and `len` 0; kind
+/// `Key` where the index lists a key frame, else `Delta`) and are listed in
+/// [`Recovery::unlocated`]. A damaged header or an unreadable triangle list is still an error:
+/// nothing can be decoded without them.
+pub fn parse_tolerant(bytes: &[u8]) -> Result<(Layout, Recovery)> {
+    let (header, (triangles_offset, triangles_len, triangles_crc), c) = parse_head(bytes)?;
+    let (n, v) = (header.frame_count as usize, header.vertex_count);
+    let frames_start = c.pos;
+    let mut rec = Recovery::default();
+    let placeholder = |kind| FrameEntry { kind, offset: 0, len: 0, crc: 0, start: 0 };
+    let mut frames = Vec::with_capacity(n);
+    let index = read_index(bytes, frames_start, header.frame_count);
+    // Key-frame intervals: (first frame, end frame, start offset, end offset if known).
+    let intervals: Vec<(usize, usize, usize, Option<usize>)> = match &index {
+        Ok((idx, index_at)) => (0..idx.len())
+            .map(|i| {
+                let (k, o) = idx[i];
+                let (end, end_off) = idx.get(i + 1).map_or((n, *index_at), |&(k, o)| (k as usize, o as usize));
+                (k as usize, end, o as usize, Some(end_off))
+            })
+            .collect(),
+        Err(e) => {
+            rec.damage.push(e.into());
+            vec![(0, n, frames_start, None)]
+        }
+    };
+    for (first, end, start, end_off) in intervals {
+        let mut c = Cursor { b: &bytes[..end_off.unwrap_or(bytes.len())], pos: start };
+        let mut complete = true;
+        for f in first..end {
+            let r = parse_frame(&mut c, f, v).and_then(|e| {
+                // With an index, the kinds must be the ones it implies.
+                if end_off.is_some() && (e.kind == FrameKind::Key) != (f == first) {
+                    let what = if f == first { "not a key frame, but the index lists it" } else { "a key frame the index does not list" };
+                    return Err(Error::corrupt(e.start, Some(f), format!("frame {f} is {what}")));
+                }
+                Ok(e)
+            });
+            match r {
+                Ok(e) => frames.push(e),
+                Err(e) => {
+                    let cause = Damage::from(&e);
+                    rec.damage.push(cause.clone());
+                    rec.unlocated.push(LostRange { frames: f..end, cause });
+                    let kinds = (f..end).map(|g| if g == first { FrameKind::Key } else { FrameKind::Delta });
+                    frames.extend(kinds.map(placeholder));
+                    complete = false;
+                    break;
+                }
+            }
+        }
+        if let Some(e) = end_off.filter(|&e| complete && c.pos != e) {
+            rec.damage.push(Damage {
+                offset: c.pos as u64,
+                frame: Some(end - 1),
+                message: format!("frames {first}..{end} end at byte {}, the index puts what follows at byte {e}", c.pos),
+            });
+        }
+    }
+    let index = index.map(|i| i.0).unwrap_or_default();
+    Ok((Layout { header, triangles_offset, triangles_len, triangles_crc, frames, index }, rec))
 }

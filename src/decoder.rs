@@ -5,19 +5,22 @@ use std::path::Path;
 
 use crate::animation::{Adjacency, Animation};
 use crate::connectivity::code_triangles;
-use crate::container::{self, crc, FrameEntry, FrameKind, Header, Layout};
+use crate::container::{self, crc, Damage, FrameEntry, FrameKind, Header, Layout, LostRange, Recovery};
 use crate::delta::{code_delta, DeltaModels};
 use crate::error::{Error, Result};
 use crate::intra::{code_intra, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, OctreeModels};
+use crate::predict::{code_predict, PredictModels};
 use crate::rangecoder::RangeDecoder;
 
 struct State {
     next: usize,
     prev: Vec<[i32; 3]>,
+    prev2: Option<Vec<[i32; 3]>>,
     octree: OctreeModels,
     delta: DeltaModels,
+    predict: PredictModels,
 }
 
 /// Decodes `.hym` streams, sequentially or by seeking to any frame through the key-frame index.
@@ -35,43 +38,46 @@ pub struct Decoder {
     adj: Adjacency,
     lattice: Lattice,
     state: Option<State>,
+    recovery: Recovery,
 }
 
 impl Decoder {
-    /// Parses a stream held in memory.
+    /// Parses a stream held in memory. Any damage to its structure (header, triangle list, a frame's
+    /// length word, the index, the trailer) is an error; frame payloads are checked when decoded.
     pub fn new(bytes: Vec<u8>) -> Result<Decoder> {
         let layout = container::parse(&bytes)?;
+        Decoder::with_layout(bytes, layout, Recovery::default())
+    }
+
+    /// Parses a possibly damaged stream, for recovery: only a damaged header or triangle list is an
+    /// error. Frames whose length word is damaged cannot be located; they and the frames depending
+    /// on them up to the next key frame are lost, which [`Decoder::decode_frame`] reports when asked
+    /// for one of them. The key-frame index (which has its own checksum) lets parsing resume at the
+    /// next key frame; without it (a truncated file, a damaged index) every frame after the damage
+    /// is lost. [`Decoder::damage`] lists what was found. On an intact stream this is [`Decoder::new`].
+    pub fn new_tolerant(bytes: Vec<u8>) -> Result<Decoder> {
+        let (layout, recovery) = container::parse_tolerant(&bytes)?;
+        Decoder::with_layout(bytes, layout, recovery)
+    }
+
+    /// Reads a possibly damaged `.hym` file (see [`Decoder::new_tolerant`]).
+    pub fn open_tolerant(path: &Path) -> Result<Decoder> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Decoder::new_tolerant(bytes)
+    }
+
+    fn with_layout(bytes: Vec<u8>, layout: Layout, recovery: Recovery) -> Result<Decoder> {
         let h = &layout.header;
         let tb = &bytes[layout.triangles_offset as usize..][..layout.triangles_len as usize];
         if crc(tb) != layout.triangles_crc {
-            return Err(Error::corrupt(
-                layout.triangles_offset,
-                None,
-                "triangle block checksum mismatch",
-            ));
+            return Err(Error::corrupt(layout.triangles_offset, None, "triangle block checksum mismatch"));
         }
         let mut rd = RangeDecoder::new(tb);
-        let triangles = code_triangles(
-            &mut rd,
-            h.triangle_count as usize,
-            h.vertex_count as usize,
-            None,
-        )
-        .map_err(|m| Error::corrupt(layout.triangles_offset, None, m))?;
+        let triangles = code_triangles(&mut rd, h.triangle_count as usize, h.vertex_count as usize, None)
+            .map_err(|m| Error::corrupt(layout.triangles_offset, None, m))?;
         let adj = Adjacency::new(h.vertex_count as usize, &triangles);
-        let lattice = Lattice {
-            origin: h.lattice_origin,
-            unit: h.lattice_unit,
-            r2: h.lattice_r2,
-        };
-        Ok(Decoder {
-            bytes,
-            layout,
-            triangles,
-            adj,
-            lattice,
-            state: None,
-        })
+        let lattice = Lattice { origin: h.lattice_origin, unit: h.lattice_unit, r2: h.lattice_r2 };
+        Ok(Decoder { bytes, layout, triangles, adj, lattice, state: None, recovery })
     }
 
     /// Reads and parses a `.hym` file.
@@ -92,7 +98,9 @@ impl Decoder {
     pub fn triangles(&self) -> &[[u32; 3]] {
         &self.triangles
     }
-    /// Kind, position and size of every frame.
+    /// Kind, position and size of every frame. In a decoder from [`Decoder::new_tolerant`], a frame
+    /// that could not be located ([`Decoder::located`] is false) has a placeholder entry: `start`,
+    /// `offset` and `len` 0, kind `Key` where the index lists a key frame, else `Delta`.
     pub fn frames(&self) -> &[FrameEntry] {
         &self.layout.frames
     }
@@ -107,28 +115,19 @@ impl Decoder {
     /// The key frame at or before `frame`: where decoding must start to reach it.
     pub fn key_frame_before(&self, frame: usize) -> usize {
         let f = frame.min(self.frame_count() - 1);
-        (0..=f)
-            .rev()
-            .find(|&i| self.layout.frames[i].kind == FrameKind::Key)
-            .unwrap_or(0)
+        (0..=f).rev().find(|&i| self.layout.frames[i].kind == FrameKind::Key).unwrap_or(0)
     }
 
     /// Decodes frame `frame`, continuing from the last decoded frame when it is the next one and
     /// seeking from the nearest key frame otherwise.
     pub fn decode_frame(&mut self, frame: usize) -> Result<Vec<[f32; 3]>> {
         if frame >= self.frame_count() {
-            return Err(Error::OutOfRange(format!(
-                "frame {frame} requested, stream has {}",
-                self.frame_count()
-            )));
+            return Err(Error::OutOfRange(format!("frame {frame} requested, stream has {}", self.frame_count())));
         }
         let sequential = self.state.as_ref().is_some_and(|s| s.next == frame);
         if !sequential {
             let key = self.key_frame_before(frame);
-            let resume = self
-                .state
-                .as_ref()
-                .is_some_and(|s| s.next > key && s.next <= frame);
+            let resume = self.state.as_ref().is_some_and(|s| s.next > key && s.next <= frame);
             if !resume {
                 self.state = None;
                 self.step(key)?;
@@ -142,15 +141,58 @@ impl Decoder {
         Ok(prev.iter().map(|&q| self.lattice.to_f32(q)).collect())
     }
 
-    /// Decodes frame `f` into the state (which must be at `f`, or `f` must be a key frame).
-    fn step(&mut self, f: usize) -> Result<()> {
-        let e = self.layout.frames[f];
+    /// Damage found in the stream's structure when it was opened: always empty for a decoder from
+    /// [`Decoder::new`] (which refuses damaged streams); for one from [`Decoder::new_tolerant`], a
+    /// damaged index or trailer, bytes out of place, and the causes of frames that cannot be located.
+    /// Damaged frame payloads are found by decoding (or [`Decoder::check_frame`]).
+    pub fn damage(&self) -> &[Damage] {
+        &self.recovery.damage
+    }
+
+    /// Whether frame `frame`'s place in the file is known (always, in a decoder from
+    /// [`Decoder::new`]).
+    pub fn located(&self, frame: usize) -> bool {
+        frame < self.frame_count() && self.unlocated(frame).is_none()
+    }
+
+    /// The range of frames that could not be located holding `frame`, if any.
+    fn unlocated(&self, frame: usize) -> Option<&LostRange> {
+        let u = &self.recovery.unlocated;
+        let i = u.partition_point(|r| r.frames.end <= frame);
+        u.get(i).filter(|r| r.frames.start <= frame)
+    }
+
+    /// Checks frame `frame` without decoding it: that it is located and its checksum matches.
+    pub fn check_frame(&self, frame: usize) -> Result<()> {
+        if frame >= self.frame_count() {
+            return Err(Error::OutOfRange(format!("frame {frame} requested, stream has {}", self.frame_count())));
+        }
+        if let Some(r) = self.unlocated(frame) {
+            let c = &r.cause;
+            let msg = if frame == r.frames.start {
+                c.message.clone()
+            } else {
+                format!("cannot be located: the frames before it from frame {} on are damaged ({c})", r.frames.start)
+            };
+            return Err(Error::corrupt(c.offset, Some(frame), msg));
+        }
+        let e = self.layout.frames[frame];
         let payload = &self.bytes[e.offset as usize..][..e.len as usize];
         let word = &self.bytes[e.start as usize..e.offset as usize - 4];
         if container::frame_crc(word, payload) != e.crc {
-            self.state = None;
-            return Err(Error::corrupt(e.offset, Some(f), "frame checksum mismatch"));
+            return Err(Error::corrupt(e.offset, Some(frame), "frame checksum mismatch"));
         }
+        Ok(())
+    }
+
+    /// Decodes frame `f` into the state (which must be at `f`, or `f` must be a key frame).
+    fn step(&mut self, f: usize) -> Result<()> {
+        if let Err(err) = self.check_frame(f) {
+            self.state = None;
+            return Err(err);
+        }
+        let e = self.layout.frames[f];
+        let payload = &self.bytes[e.offset as usize..][..e.len as usize];
         let mut rd = RangeDecoder::new(payload);
         let v = self.vertex_count();
         let res = match e.kind {
@@ -160,23 +202,28 @@ impl Decoder {
                 code_intra(&mut rd, &self.adj, v, step, None, &mut intra).map(|rec| State {
                     next: f + 1,
                     prev: rec,
+                    prev2: None,
                     octree: OctreeModels::default(),
                     delta: DeltaModels::default(),
+                    predict: PredictModels::default(),
                 })
             }
             kind => {
-                let mut s = self.state.take().ok_or_else(|| {
-                    Error::corrupt(e.offset, Some(f), "inter frame without a preceding frame")
-                })?;
-                let rec = if kind == FrameKind::Octree {
-                    code_octree(&mut rd, &s.prev, None, &mut s.octree).map(|r| r.0)
-                } else {
-                    code_delta(&mut rd, &s.prev, None, &mut s.delta)
+                let mut s = self
+                    .state
+                    .take()
+                    .ok_or_else(|| Error::corrupt(e.offset, Some(f), "inter frame without a preceding frame"))?;
+                let rec = match kind {
+                    FrameKind::Octree => code_octree(&mut rd, &s.prev, None, &mut s.octree).map(|r| r.0),
+                    FrameKind::Delta => code_delta(&mut rd, &s.prev, None, &mut s.delta),
+                    _ => {
+                        let step = self.lattice.intra_step();
+                        code_predict(&mut rd, &s.prev, s.prev2.as_deref(), &self.adj, step, None, &mut s.predict)
+                    }
                 };
-                rec.map(|rec| State {
-                    next: f + 1,
-                    prev: rec,
-                    ..s
+                rec.map(|rec| {
+                    let prev = std::mem::replace(&mut s.prev, rec);
+                    State { next: f + 1, prev2: Some(prev), ..s }
                 })
             }
         };
@@ -192,7 +239,53 @@ impl Decoder {
         }
     }
 
-    /// Decodes every frame.
+    /// Decodes every frame that can be decoded, for recovering damaged streams (best with a decoder
+    /// from [`Decoder::new_tolerant`]). Returns one entry per frame, `None` for a lost frame, and the
+    /// lost ranges in order: a frame that is damaged (checksum mismatch, undecodable payload, or
+    /// not locatable) is lost together with the frames after it up to the next key frame, where
+    /// decoding resumes. On an intact stream every entry is `Some` and the list is empty.
+    ///
+    /// ```
+    /// # use hymesh::{Animation, Decoder, Device, EncodeOptions, Encoder, Threshold};
+    /// # let frames = (0..8).map(|f| vec![[f as f32, 0.0, 0.0], [0.0, 1.0, f as f32], [0.0, 0.0, 1.0]]).collect();
+    /// # let anim = Animation::new(vec![[0, 1, 2]], frames)?;
+    /// let mut opts = EncodeOptions::new(Threshold::Absolute(0.01));
+    /// opts.device = Device::Cpu;
+    /// opts.keyframe_interval = 4; // key frames 0 and 4
+    /// let mut bytes = Encoder::new(opts).encode(&anim)?.bytes;
+    /// let f1 = Decoder::new(bytes.clone())?.frames()[1];
+    /// bytes[f1.offset as usize] ^= 0x40; // damage frame 1's payload
+    ///
+    /// let (frames, lost) = Decoder::new_tolerant(bytes)?.decode_all_keep_going();
+    /// assert_eq!(lost.len(), 1);
+    /// assert_eq!(lost[0].frames, 1..4); // frame 1 and those depending on it
+    /// assert!(frames[0].is_some() && frames[1..4].iter().all(Option::is_none));
+    /// assert!(frames[4..].iter().all(Option::is_some)); // resumed at key frame 4
+    /// # Ok::<(), hymesh::Error>(())
+    /// ```
+    pub fn decode_all_keep_going(&mut self) -> (Vec<Option<Vec<[f32; 3]>>>, Vec<LostRange>) {
+        let n = self.frame_count();
+        let mut frames: Vec<Option<Vec<[f32; 3]>>> = Vec::with_capacity(n.min(1 << 16));
+        let mut lost = Vec::new();
+        self.state = None;
+        let mut f = 0;
+        while f < n {
+            match self.decode_frame(f) {
+                Ok(p) => frames.push(Some(p)),
+                Err(e) => {
+                    let next = (f + 1..n).find(|&g| self.layout.frames[g].kind == FrameKind::Key).unwrap_or(n);
+                    frames.resize_with(next, || None);
+                    lost.push(LostRange { frames: f..next, cause: Damage::from(&e) });
+                    f = next;
+                    continue;
+                }
+            }
+            f += 1;
+        }
+        (frames, lost)
+    }
+
+    /// Decodes every frame; the first damaged frame is an error.
     pub fn decode_all(&mut self) -> Result<Animation> {
         let mut frames = Vec::with_capacity(self.frame_count().min(1 << 16));
         for f in 0..self.frame_count() {

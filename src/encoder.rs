@@ -17,6 +17,7 @@ use crate::error::{Error, Result};
 use crate::intra::{code_intra, intra_quantize, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
+use crate::predict::{code_predict, PredictEnc, PredictModels};
 use crate::rangecoder::RangeEncoder;
 
 /// The guaranteed maximum error, as users state it.
@@ -35,23 +36,20 @@ impl Threshold {
             Threshold::Absolute(t) => t,
             Threshold::Percent(p) => {
                 if !(p.is_finite() && p > 0.0) {
-                    return Err(Error::InvalidThreshold(format!(
-                        "percentage must be positive and finite, got {p}"
-                    )));
+                    return Err(Error::InvalidThreshold(format!("percentage must be positive and finite, got {p}")));
                 }
                 let e = anim.largest_extent();
                 if e <= 0.0 {
                     return Err(Error::InvalidThreshold(
-                        "a percentage threshold needs frame 0 to have a non-zero extent; give an absolute max error".into(),
+                        "a percentage threshold needs frame 0 to have a non-zero extent; give an absolute max error"
+                            .into(),
                     ));
                 }
                 p / 100.0 * e
             }
         };
         if !(t.is_finite() && t > 0.0) {
-            return Err(Error::InvalidThreshold(format!(
-                "max error must be positive and finite, got {t}"
-            )));
+            return Err(Error::InvalidThreshold(format!("max error must be positive and finite, got {t}")));
         }
         Ok(t)
     }
@@ -61,8 +59,11 @@ impl Threshold {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
-    /// Both coders on every frame, the smaller kept (the paper's hybrid).
+    /// Every coder on every frame (octree, delta and the space-time predictive coder), the
+    /// smallest kept: the best compression.
     #[default]
+    Best,
+    /// Both of the paper's coders on every frame, the smaller kept (the paper's hybrid).
     Hybrid,
     /// The octree motion coder only.
     Octree,
@@ -76,10 +77,12 @@ impl Mode {
             Mode::Hybrid => 0,
             Mode::Octree => 1,
             Mode::Delta => 2,
+            Mode::Best => 3,
         }
     }
     pub fn name(self) -> &'static str {
         match self {
+            Mode::Best => "best",
             Mode::Hybrid => "hybrid",
             Mode::Octree => "octree",
             Mode::Delta => "delta",
@@ -117,7 +120,7 @@ impl EncodeOptions {
     pub fn new(max_error: Threshold) -> Self {
         EncodeOptions {
             max_error,
-            mode: Mode::Hybrid,
+            mode: Mode::Best,
             keyframe_interval: 0,
             device: Device::Auto,
             keep_reconstruction: false,
@@ -136,6 +139,10 @@ pub struct FrameStats {
     pub octree_bytes: Option<usize>,
     /// Payload bytes the delta coder needed (when it ran).
     pub delta_bytes: Option<usize>,
+    /// Payload bytes the predictive coder needed (when it ran).
+    pub predict_bytes: Option<usize>,
+    /// Predictor of a predictive frame.
+    pub predictor: Option<u32>,
     /// Delta bit depth chosen (when the delta coder ran).
     pub delta_bits: Option<u32>,
     /// Octree shape (when the octree coder ran).
@@ -211,6 +218,7 @@ struct Models {
     intra: IntraModels,
     octree: OctreeModels,
     delta: DeltaModels,
+    predict: PredictModels,
 }
 
 struct Ctx<'a> {
@@ -234,11 +242,7 @@ impl Encoder {
     }
 
     /// Encodes `anim`, calling `progress(frames_done)` as frames complete (from any thread).
-    pub fn encode_with_progress(
-        &self,
-        anim: &Animation,
-        progress: &(dyn Fn(usize) + Sync),
-    ) -> Result<Encoded> {
+    pub fn encode_with_progress(&self, anim: &Animation, progress: &(dyn Fn(usize) + Sync)) -> Result<Encoded> {
         anim.validate()?;
         let t = self.opts.max_error.resolve(anim)?;
         let (lo, _) = anim.bounds(0);
@@ -257,38 +261,25 @@ impl Encoder {
             .enumerate()
             .map(|(f, fr)| {
                 fr.iter()
-                    .map(|&p| {
-                        lattice.snap(p).ok_or(Error::RangeTooLarge {
-                            frame: f,
-                            max_error: t,
-                        })
-                    })
+                    .map(|&p| lattice.snap(p).ok_or(Error::RangeTooLarge { frame: f, max_error: t }))
                     .collect::<Result<Vec<_>>>()
             })
             .collect::<Result<_>>()?;
         let v = anim.vertex_count();
         let adj = Adjacency::new(v, &anim.triangles);
         let mut tri_enc = RangeEncoder::new();
-        code_triangles(&mut tri_enc, anim.triangles.len(), v, Some(&anim.triangles))
-            .expect("validated triangles");
+        code_triangles(&mut tri_enc, anim.triangles.len(), v, Some(&anim.triangles)).expect("validated triangles");
         let tri_bytes = tri_enc.finish();
 
         let mut backend = crate::make_backend(self.opts.device)?;
         let device_name = backend.name();
-        let ctx = Ctx {
-            lattice,
-            adj: &adj,
-            opts: &self.opts,
-        };
+        let ctx = Ctx { lattice, adj: &adj, opts: &self.opts };
         let f_count = anim.frame_count();
         let ki = self.opts.keyframe_interval as usize;
         let intervals: Vec<std::ops::Range<usize>> = if ki == 0 {
             std::iter::once(0..f_count).collect()
         } else {
-            (0..f_count)
-                .step_by(ki)
-                .map(|s| s..(s + ki).min(f_count))
-                .collect()
+            (0..f_count).step_by(ki).map(|s| s..(s + ki).min(f_count)).collect()
         };
         let done = AtomicUsize::new(0);
         let tick = || progress(done.fetch_add(1, Ordering::Relaxed) + 1);
@@ -310,10 +301,8 @@ impl Encoder {
             }
             (out, total.times())
         } else {
-            let out = intervals
-                .iter()
-                .map(|r| encode_interval(&ctx, &snapped[r.clone()], backend.as_mut(), &tick))
-                .collect();
+            let out =
+                intervals.iter().map(|r| encode_interval(&ctx, &snapped[r.clone()], backend.as_mut(), &tick)).collect();
             (out, backend.times())
         };
         let total = t0.elapsed().as_secs_f64();
@@ -341,10 +330,7 @@ impl Encoder {
             coding_seconds: (total - times.fit - times.check - times.transfer).max(0.0),
             ..Default::default()
         };
-        let mut recon = self
-            .opts
-            .keep_reconstruction
-            .then(|| Vec::with_capacity(f_count));
+        let mut recon = self.opts.keep_reconstruction.then(|| Vec::with_capacity(f_count));
         for frame in coded.into_iter().flatten() {
             w.frame(frame.kind, &frame.payload);
             stats.frames.push(frame.stats);
@@ -352,11 +338,7 @@ impl Encoder {
                 r.push(frame.rec.iter().map(|&q| lattice.to_f32(q)).collect());
             }
         }
-        Ok(Encoded {
-            bytes: w.finish(),
-            stats,
-            reconstruction: recon,
-        })
+        Ok(Encoded { bytes: w.finish(), stats, reconstruction: recon })
     }
 }
 
@@ -384,11 +366,7 @@ fn encode_interval(
     }
     let noop = || {};
     let candidates: Vec<Vec<CodedFrame>> = if backend.name() == "cpu" {
-        let mut b = [
-            CpuBackend::default(),
-            CpuBackend::default(),
-            CpuBackend::default(),
-        ];
+        let mut b = [CpuBackend::default(), CpuBackend::default(), CpuBackend::default()];
         let [b0, b1, b2] = &mut b;
         let (h, (o, d)) = rayon::join(
             || encode_interval_mode(ctx, Mode::Hybrid, frames, b0, tick),
@@ -426,23 +404,12 @@ fn encode_interval_mode(
     // Key frame.
     let mut enc = RangeEncoder::new();
     let idx = intra_quantize(&frames[0], step);
-    let rec = code_intra(
-        &mut enc,
-        ctx.adj,
-        frames[0].len(),
-        step,
-        Some(&idx),
-        &mut models.intra,
-    )
-    .expect("encoder input in range");
+    let rec = code_intra(&mut enc, ctx.adj, frames[0].len(), step, Some(&idx), &mut models.intra)
+        .expect("encoder input in range");
     let payload = enc.finish();
     out.push(CodedFrame {
         kind: FrameKind::Key,
-        stats: FrameStats {
-            kind: Some(FrameKind::Key),
-            bytes: payload.len(),
-            ..Default::default()
-        },
+        stats: FrameStats { kind: Some(FrameKind::Key), bytes: payload.len(), ..Default::default() },
         payload,
         rec,
     });
@@ -450,25 +417,37 @@ fn encode_interval_mode(
     for orig in &frames[1..] {
         let prev = &out.last().unwrap().rec;
         backend.begin_frame(prev, orig);
-        let octree =
-            (mode != Mode::Delta).then(|| best_octree(ctx, prev, orig, &models.octree, backend));
-        let delta = (mode != Mode::Octree).then(|| {
+        let octree = matches!(mode, Mode::Best | Mode::Hybrid | Mode::Octree)
+            .then(|| best_octree(ctx, prev, orig, &models.octree, backend));
+        let delta = matches!(mode, Mode::Best | Mode::Hybrid | Mode::Delta).then(|| {
             let (min, range) = delta_range(prev, orig);
             let mask = backend.delta_check(prev, orig, min, range, ctx.lattice.r2);
-            let params = DeltaParams {
-                q: choose_depth(mask),
-                min,
-                range,
-            };
+            let params = DeltaParams { q: choose_depth(mask), min, range };
             let mut m = models.delta.clone();
             let mut enc = RangeEncoder::new();
-            let rec = code_delta(&mut enc, prev, Some((orig, params)), &mut m)
-                .expect("encoder input in range");
+            let rec = code_delta(&mut enc, prev, Some((orig, params)), &mut m).expect("encoder input in range");
             (enc.finish(), rec, m, params.q)
+        });
+        let predict = (mode == Mode::Best).then(|| {
+            let prev2 = (out.len() >= 2).then(|| out[out.len() - 2].rec.as_slice());
+            let preds: &[u32] = if prev2.is_some() { &[1, 2] } else { &[1] };
+            preds
+                .iter()
+                .map(|&p| {
+                    let mut m = models.predict.clone();
+                    let mut enc = RangeEncoder::new();
+                    let e = PredictEnc { orig, r2: ctx.lattice.r2, predictor: p };
+                    let rec = code_predict(&mut enc, prev, prev2, ctx.adj, step, Some(e), &mut m)
+                        .expect("encoder input in range");
+                    (enc.finish(), rec, m, p)
+                })
+                .min_by_key(|c| c.0.len())
+                .unwrap()
         });
         let mut stats = FrameStats {
             octree_bytes: octree.as_ref().map(|o| o.0.len()),
             delta_bytes: delta.as_ref().map(|d| d.0.len()),
+            predict_bytes: predict.as_ref().map(|d| d.0.len()),
             delta_bits: delta.as_ref().map(|d| d.3),
             octree_cells: octree.as_ref().map(|o| o.3.cells),
             octree_leaves: octree.as_ref().map(|o| o.3.leaves),
@@ -476,39 +455,39 @@ fn encode_interval_mode(
             octree_vec_step: octree.as_ref().map(|o| o.4),
             ..Default::default()
         };
-        let use_delta = match (&octree, &delta) {
-            (Some(o), Some(d)) => d.0.len() < o.0.len(),
-            (None, Some(_)) => true,
-            _ => false,
-        };
-        let frame = if use_delta {
-            let (payload, rec, m, _) = delta.unwrap();
-            models.delta = m;
-            stats.kind = Some(FrameKind::Delta);
-            stats.bytes = payload.len();
-            CodedFrame {
-                kind: FrameKind::Delta,
-                payload,
-                stats,
-                rec,
+        let sizes = [
+            octree.as_ref().map_or(usize::MAX, |o| o.0.len()),
+            delta.as_ref().map_or(usize::MAX, |d| d.0.len()),
+            predict.as_ref().map_or(usize::MAX, |p| p.0.len()),
+        ];
+        // Ties go to the earlier coder: the paper's hybrid keeps the octree unless the delta frame
+        // is strictly smaller.
+        let pick = (0..3).min_by_key(|&i| (sizes[i], i)).unwrap();
+        let frame = match pick {
+            0 => {
+                let (payload, rec, m, _, _) = octree.unwrap();
+                models.octree = m;
+                stats.kind = Some(FrameKind::Octree);
+                stats.bytes = payload.len();
+                CodedFrame { kind: FrameKind::Octree, payload, stats, rec }
             }
-        } else {
-            let (payload, rec, m, _, _) = octree.unwrap();
-            models.octree = m;
-            stats.kind = Some(FrameKind::Octree);
-            stats.bytes = payload.len();
-            CodedFrame {
-                kind: FrameKind::Octree,
-                payload,
-                stats,
-                rec,
+            1 => {
+                let (payload, rec, m, _) = delta.unwrap();
+                models.delta = m;
+                stats.kind = Some(FrameKind::Delta);
+                stats.bytes = payload.len();
+                CodedFrame { kind: FrameKind::Delta, payload, stats, rec }
+            }
+            _ => {
+                let (payload, rec, m, p) = predict.unwrap();
+                models.predict = m;
+                stats.kind = Some(FrameKind::Predict);
+                stats.predictor = Some(p);
+                stats.bytes = payload.len();
+                CodedFrame { kind: FrameKind::Predict, payload, stats, rec }
             }
         };
-        debug_assert!(frame
-            .rec
-            .iter()
-            .zip(orig)
-            .all(|(p, o)| crate::lattice::within(*p, *o, ctx.lattice.r2)));
+        debug_assert!(frame.rec.iter().zip(orig).all(|(p, o)| crate::lattice::within(*p, *o, ctx.lattice.r2)));
         out.push(frame);
         tick();
     }
@@ -541,8 +520,7 @@ fn best_octree(
             backend: &mut *backend,
             fit_cache: &mut fit_cache,
         };
-        let (rec, st) =
-            code_octree(&mut enc, prev, Some(e), &mut m).expect("encoder input in range");
+        let (rec, st) = code_octree(&mut enc, prev, Some(e), &mut m).expect("encoder input in range");
         let bytes = enc.finish();
         if best.as_ref().is_none_or(|b| bytes.len() < b.0.len()) {
             best = Some((bytes, rec, m, st, vs));

@@ -41,16 +41,15 @@ pub mod kernels;
 mod lattice;
 pub mod metrics;
 mod octree;
+mod predict;
 mod rangecoder;
 pub mod synthetic;
 
 pub use animation::Animation;
 pub use backend::{Backend, CpuBackend, StageTimes};
-pub use container::{FrameEntry, FrameKind, Header};
+pub use container::{Damage, FrameEntry, FrameKind, Header, LostRange};
 pub use decoder::Decoder;
-pub use encoder::{
-    Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameStats, Mode, Threshold,
-};
+pub use encoder::{Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameStats, Mode, Threshold};
 pub use error::{Error, Result};
 pub use lattice::{within, Lattice};
 
@@ -63,10 +62,7 @@ pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
         #[cfg(feature = "gpu")]
         Device::Auto => match gpu::GpuBackend::new() {
             Ok(g) => {
-                eprintln!(
-                    "hymesh: using the {}",
-                    g.name().replacen("gpu: ", "GPU ", 1)
-                );
+                eprintln!("hymesh: using the {}", g.name().replacen("gpu: ", "GPU ", 1));
                 Ok(Box::new(g))
             }
             Err(e) => {
@@ -75,9 +71,7 @@ pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
             }
         },
         #[cfg(not(feature = "gpu"))]
-        Device::Gpu => Err(Error::Device(
-            "this build has no GPU support (feature `gpu`)".into(),
-        )),
+        Device::Gpu => Err(Error::Device("this build has no GPU support (feature `gpu`)".into())),
         #[cfg(not(feature = "gpu"))]
         Device::Auto => Ok(Box::new(CpuBackend::default())),
     }
@@ -86,11 +80,11 @@ pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
 /// Internal pieces exposed for tests and fuzzing; not a stable API.
 #[doc(hidden)]
 pub mod internals {
-    pub use crate::container::{crc, parse, MAX_FRAMES, MAX_VERTICES};
+    pub use crate::container::{crc, parse, parse_tolerant, MAX_FRAMES, MAX_VERTICES};
     #[cfg(feature = "gpu")]
     pub use crate::gpu::{
-        kernel_source, CheckParams, Chunk, DeltaParams, GpuBackend, GpuKernels, DELTA_CHECK_WGSL,
-        FIT_ACCUMULATE_WGSL, OCTREE_CHECK_WGSL,
+        kernel_source, CheckParams, Chunk, DeltaParams, GpuBackend, GpuKernels, DELTA_CHECK_WGSL, FIT_ACCUMULATE_WGSL,
+        OCTREE_CHECK_WGSL,
     };
     pub use crate::octree::quantize_vectors;
 }

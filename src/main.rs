@@ -5,18 +5,12 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use hymesh::{
-    io, metrics, Animation, Decoder, Device, EncodeOptions, Encoder, FrameKind, Mode, Threshold,
-};
+use hymesh::{io, metrics, Animation, Decoder, Device, EncodeOptions, Encoder, FrameKind, Mode, Threshold};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
 #[derive(Parser)]
-#[command(
-    name = "hymesh",
-    version,
-    about = "Animated mesh codec with a guaranteed maximum error"
-)]
+#[command(name = "hymesh", version, about = "Animated mesh codec with a guaranteed maximum error")]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -24,6 +18,9 @@ struct Cli {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum ModeArg {
+    /// Every coder per frame, the smallest kept (octree, delta, space-time prediction).
+    Best,
+    /// The paper's hybrid: octree or delta per frame.
     Hybrid,
     Octree,
     Delta,
@@ -57,7 +54,7 @@ enum Cmd {
         #[command(flatten)]
         threshold: ThresholdArgs,
         /// Which coders inter frames may use.
-        #[arg(long, value_enum, default_value = "hybrid")]
+        #[arg(long, value_enum, default_value = "best")]
         mode: ModeArg,
         /// A key frame (seek point) every N frames; 0 = frame 0 only.
         #[arg(long, default_value_t = 0, value_name = "N")]
@@ -99,7 +96,7 @@ enum Cmd {
         devices: Vec<String>,
         #[arg(long, default_value_t = 0.5)]
         max_error_pct: f64,
-        #[arg(long, value_enum, default_value = "hybrid")]
+        #[arg(long, value_enum, default_value = "best")]
         mode: ModeArg,
         /// Print rows as JSON lines.
         #[arg(long)]
@@ -115,6 +112,18 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// `println!` that ends the program quietly when stdout is a closed pipe (`hymesh info | head`).
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if let Err(e) = writeln!(std::io::stdout().lock(), $($t)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+        }
+    }};
 }
 
 fn main() -> ExitCode {
@@ -148,16 +157,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
     match cli.cmd {
-        Cmd::Encode {
-            input,
-            output,
-            threshold,
-            mode,
-            keyframe_interval,
-            mesh,
-            device,
-            json,
-        } => {
+        Cmd::Encode { input, output, threshold, mode, keyframe_interval, mesh, device, json } => {
             let mesh_path = mesh.clone().unwrap_or_else(|| input.with_extension("obj"));
             if same_file(&input, &output) || same_file(&mesh_path, &output) {
                 return Err(hymesh::Error::InvalidAnimation(format!(
@@ -173,6 +173,7 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
             };
             let mut opts = EncodeOptions::new(t);
             opts.mode = match mode {
+                ModeArg::Best => Mode::Best,
                 ModeArg::Hybrid => Mode::Hybrid,
                 ModeArg::Octree => Mode::Octree,
                 ModeArg::Delta => Mode::Delta,
@@ -185,20 +186,13 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
             };
             let pb = progress(anim.frame_count(), "encoding");
             let t0 = Instant::now();
-            let enc =
-                Encoder::new(opts).encode_with_progress(&anim, &|n| pb.set_position(n as u64))?;
+            let enc = Encoder::new(opts).encode_with_progress(&anim, &|n| pb.set_position(n as u64))?;
             let secs = t0.elapsed().as_secs_f64();
             pb.finish_and_clear();
             io::write_atomic(&output, &enc.bytes)?;
             let (v, f) = (anim.vertex_count(), anim.frame_count());
             let raw = 12.0 * v as f64 * f as f64;
-            let n = |k: FrameKind| {
-                enc.stats
-                    .frames
-                    .iter()
-                    .filter(|s| s.kind == Some(k))
-                    .count()
-            };
+            let n = |k: FrameKind| enc.stats.frames.iter().filter(|s| s.kind == Some(k)).count();
             let summary = json!({
                 "input": input.display().to_string(),
                 "output": output.display().to_string(),
@@ -208,19 +202,17 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
                 "ratio": raw / enc.bytes.len() as f64,
                 "bits_per_vertex_frame": enc.bytes.len() as f64 * 8.0 / (v * f) as f64,
                 "key_frames": n(FrameKind::Key), "octree_frames": n(FrameKind::Octree), "delta_frames": n(FrameKind::Delta),
+                "predict_frames": n(FrameKind::Predict),
                 "device": enc.stats.device,
                 "seconds": secs,
                 "vertex_frames_per_second": (v * f) as f64 / secs,
             });
             if json {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&summary).unwrap_or_default()
-                );
+                out!("{}", serde_json::to_string_pretty(&summary).unwrap_or_default());
             } else {
                 eprintln!(
                     "{} -> {}: {} vertices x {} frames, max error {:.6e}, {} bytes, ratio {:.2}:1, {:.3} bits/vertex/frame \
-                     (key {}, octree {}, delta {}) in {:.2}s on {}",
+                     (key {}, octree {}, delta {}, predict {}) in {:.2}s on {}",
                     input.display(),
                     output.display(),
                     v,
@@ -232,6 +224,7 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
                     n(FrameKind::Key),
                     n(FrameKind::Octree),
                     n(FrameKind::Delta),
+                    n(FrameKind::Predict),
                     secs,
                     enc.stats.device
                 );
@@ -240,9 +233,7 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
         }
         Cmd::Decode { input, output } => {
             if same_file(&input, &output) {
-                return Err(hymesh::Error::InvalidAnimation(
-                    "refusing to overwrite the input".into(),
-                ));
+                return Err(hymesh::Error::InvalidAnimation("refusing to overwrite the input".into()));
             }
             let mut dec = Decoder::open(&input)?;
             let pb = progress(dec.frame_count(), "decoding");
@@ -265,12 +256,7 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
             } else {
                 io::write_pc2(&output, &anim)?;
             }
-            eprintln!(
-                "{} -> {}: {} frames",
-                input.display(),
-                output.display(),
-                anim.frame_count()
-            );
+            eprintln!("{} -> {}: {} frames", input.display(), output.display(), anim.frame_count());
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Info { input, json } => {
@@ -279,17 +265,10 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
             let (v, f) = (h.vertex_count as usize, h.frame_count as usize);
             let bytes = dec.stream_len();
             let raw = 12.0 * v as f64 * f as f64;
-            let frames: Vec<_> = dec
-                .frames()
-                .iter()
-                .map(|e| json!({"kind": e.kind, "bytes": e.len}))
-                .collect();
+            let frames: Vec<_> = dec.frames().iter().map(|e| json!({"kind": e.kind, "bytes": e.len})).collect();
             let count = |k: FrameKind| dec.frames().iter().filter(|e| e.kind == k).count();
-            let mode = ["hybrid", "octree", "delta"]
-                .get(h.mode as usize)
-                .copied()
-                .unwrap_or("unknown");
-            let inter = (count(FrameKind::Octree) + count(FrameKind::Delta)).max(1) as f64;
+            let mode = ["hybrid", "octree", "delta", "best"].get(h.mode as usize).copied().unwrap_or("unknown");
+            let inter = (f - count(FrameKind::Key)).max(1) as f64;
             let out = json!({
                 "vertices": v, "frames": f, "triangles": h.triangle_count,
                 "max_error": h.max_error,
@@ -307,66 +286,53 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
                 "delta_frames": count(FrameKind::Delta),
                 "octree_pct": 100.0 * count(FrameKind::Octree) as f64 / inter,
                 "delta_pct": 100.0 * count(FrameKind::Delta) as f64 / inter,
+                "predict_frames": count(FrameKind::Predict),
+                "predict_pct": 100.0 * count(FrameKind::Predict) as f64 / inter,
                 "frame_list": frames,
             });
             if json {
-                println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+                out!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
             } else {
-                println!("{}", input.display());
-                println!(
-                    "  {v} vertices, {} triangles, {f} frames, mode {mode}",
-                    h.triangle_count
-                );
-                println!(
+                out!("{}", input.display());
+                out!("  {v} vertices, {} triangles, {f} frames, mode {mode}", h.triangle_count);
+                out!(
                     "  max error {:.6e} ({:.4} % of extent {:.6})",
                     h.max_error,
                     100.0 * h.max_error / h.extent,
                     h.extent
                 );
-                println!(
+                out!(
                     "  {bytes} bytes ({} triangle list), ratio {:.2}:1 ({:.2}:1 positions only), {:.3} bits/vertex/frame",
                     dec.triangle_bytes(),
                     raw / bytes as f64,
                     raw / (bytes - dec.triangle_bytes()) as f64,
                     bytes as f64 * 8.0 / (v * f) as f64
                 );
-                println!(
-                    "  frames: {} key, {} octree ({:.1} %), {} delta ({:.1} %) of inter frames",
+                out!(
+                    "  frames: {} key, {} octree ({:.1} %), {} delta ({:.1} %), {} predict ({:.1} %) of inter frames",
                     count(FrameKind::Key),
                     count(FrameKind::Octree),
                     100.0 * count(FrameKind::Octree) as f64 / inter,
                     count(FrameKind::Delta),
-                    100.0 * count(FrameKind::Delta) as f64 / inter
+                    100.0 * count(FrameKind::Delta) as f64 / inter,
+                    count(FrameKind::Predict),
+                    100.0 * count(FrameKind::Predict) as f64 / inter
                 );
-                println!("  frame  kind    bytes");
+                out!("  frame  kind    bytes");
                 for (i, e) in dec.frames().iter().enumerate() {
-                    println!("  {i:5}  {:6}  {}", e.kind.name(), e.len);
+                    out!("  {i:5}  {:6}  {}", e.kind.name(), e.len);
                 }
             }
             Ok(ExitCode::SUCCESS)
         }
-        Cmd::Bench {
-            inputs,
-            generate,
-            frames,
-            devices,
-            max_error_pct,
-            mode,
-            json,
-        } => {
+        Cmd::Bench { inputs, generate, frames, devices, max_error_pct, mode, json } => {
             bench(inputs, generate, frames, devices, max_error_pct, mode, json)?;
             Ok(ExitCode::SUCCESS)
         }
-        Cmd::Verify {
-            input,
-            original,
-            mesh,
-            json,
-        } => {
+        Cmd::Verify { input, original, mesh, json } => {
             let orig = io::read_animation(&original, mesh.as_deref())?;
             let mut dec = Decoder::open(&input)?;
-            if dec.vertex_count() != orig.vertex_count() || dec.frame_count() != orig.frame_count()
-            {
+            if dec.vertex_count() != orig.vertex_count() || dec.frame_count() != orig.frame_count() {
                 return Err(hymesh::Error::InvalidAnimation(format!(
                     "stream has {} vertices x {} frames, original has {} x {}",
                     dec.vertex_count(),
@@ -397,9 +363,9 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
                 "decode_vertex_frames_per_second": (v * f) as f64 / dsecs,
             });
             if json {
-                println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+                out!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
             } else {
-                println!(
+                out!(
                     "{}: max error {:.6e} (bound {:.6e}, {:.4} of it) at frame {} vertex {}; RMS {:.6e}; KG {:.4} %",
                     if ok { "OK" } else { "BOUND EXCEEDED" },
                     e.max_error,
@@ -410,7 +376,7 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
                     e.rms_error,
                     e.kg_error
                 );
-                println!(
+                out!(
                     "  {bytes} bytes, ratio {:.2}:1 ({:.2}:1 positions only), {:.3} bits/vertex/frame, decoded at {:.1} M vertex-frames/s",
                     raw / bytes as f64,
                     raw / (bytes - dec.triangle_bytes()) as f64,
@@ -418,11 +384,7 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
                     (v * f) as f64 / dsecs / 1e6
                 );
             }
-            Ok(if ok {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            })
+            Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
         }
     }
 }
@@ -438,23 +400,17 @@ fn bench(
 ) -> Result<(), hymesh::Error> {
     let mut sets: Vec<(String, Animation)> = Vec::new();
     for i in &inputs {
-        sets.push((
-            i.file_stem()
-                .unwrap_or_default()
-                .to_string_lossy()
-                .into_owned(),
-            io::read_animation(i, None)?,
-        ));
+        sets.push((i.file_stem().unwrap_or_default().to_string_lossy().into_owned(), io::read_animation(i, None)?));
     }
     if generate > 0 {
         let a = hymesh::synthetic::deforming_tube(generate, frames);
         sets.push((format!("tube-{}k", a.vertex_count() / 1000), a));
     }
     if !json {
-        println!(
+        out!(
             "| sequence | V x F | device | encode vertex-frames/s | wall s | fit s | check s | transfer s | entropy coding + decisions s | bytes | decode vertex-frames/s |"
         );
-        println!("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+        out!("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     }
     for (name, anim) in &sets {
         let mut reference: Option<Vec<u8>> = None;
@@ -462,15 +418,12 @@ fn bench(
             let device = match d.as_str() {
                 "cpu" => Device::Cpu,
                 "gpu" => Device::Gpu,
-                other => {
-                    return Err(hymesh::Error::Device(format!(
-                        "unknown device {other:?} (cpu or gpu)"
-                    )))
-                }
+                other => return Err(hymesh::Error::Device(format!("unknown device {other:?} (cpu or gpu)"))),
             };
             let mut opts = EncodeOptions::new(Threshold::Percent(pct));
             opts.device = device;
             opts.mode = match mode {
+                ModeArg::Best => Mode::Best,
                 ModeArg::Hybrid => Mode::Hybrid,
                 ModeArg::Octree => Mode::Octree,
                 ModeArg::Delta => Mode::Delta,
@@ -508,9 +461,9 @@ fn bench(
                 "bytes": enc.bytes.len(), "decode_vf_per_s": vf / dsecs,
             });
             if json {
-                println!("{row}");
+                out!("{row}");
             } else {
-                println!(
+                out!(
                     "| {name} | {} x {} | {} | {:.3e} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {:.3e} |",
                     anim.vertex_count(),
                     anim.frame_count(),

@@ -18,18 +18,14 @@ fn check(anim: &Animation, t: Threshold, mode: Mode, keyframe_interval: u32) -> 
     let tabs = t.resolve(anim).unwrap();
     let enc = match Encoder::new(opts).encode(anim) {
         Ok(e) => e,
-        Err(Error::ThresholdTooFine {
-            max_error,
-            magnitude,
-            min_max_error,
-        }) => {
+        Err(Error::ThresholdTooFine { max_error, magnitude, min_max_error }) => {
             // Genuine only if T is within a small factor of float32's resolution at this magnitude.
             let ulp = (magnitude + max_error) * f64::EPSILON * (1u64 << 29) as f64; // 2^-23 relative
+            assert!(max_error < min_max_error, "refused {max_error} although min is {min_max_error}");
             assert!(
-                max_error < min_max_error,
-                "refused {max_error} although min is {min_max_error}"
+                min_max_error <= 16.0 * ulp,
+                "refused {max_error} at magnitude {magnitude}: min {min_max_error} is not near float32 resolution"
             );
-            assert!(min_max_error <= 16.0 * ulp, "refused {max_error} at magnitude {magnitude}: min {min_max_error} is not near float32 resolution");
             return None;
         }
         Err(e) => panic!("encode failed: {e}"),
@@ -46,10 +42,7 @@ fn check(anim: &Animation, t: Threshold, mode: Mode, keyframe_interval: u32) -> 
         }
     }
     let (e, f, v) = max_error(anim, &out.frames);
-    assert!(
-        e <= tabs,
-        "max error {e} > T = {tabs} at frame {f} vertex {v} ({mode:?})"
-    );
+    assert!(e <= tabs, "max error {e} > T = {tabs} at frame {f} vertex {v} ({mode:?})");
     assert_eq!(out.triangles, anim.triangles);
     Some(enc.bytes.len())
 }
@@ -66,7 +59,7 @@ fn motion() -> impl Strategy<Value = Motion> {
 }
 
 fn mode() -> impl Strategy<Value = Mode> {
-    prop_oneof![Just(Mode::Hybrid), Just(Mode::Octree), Just(Mode::Delta)]
+    prop_oneof![Just(Mode::Best), Just(Mode::Hybrid), Just(Mode::Octree), Just(Mode::Delta)]
 }
 
 proptest! {
@@ -98,20 +91,12 @@ proptest! {
 #[test]
 fn single_vertex_all_equal_and_coplanar() {
     // One vertex.
-    let one = Animation::new(
-        vec![],
-        (0..5).map(|f| vec![[f as f32 * 0.3, 1.0, -2.0]]).collect(),
-    )
-    .unwrap();
-    for md in [Mode::Hybrid, Mode::Octree, Mode::Delta] {
+    let one = Animation::new(vec![], (0..5).map(|f| vec![[f as f32 * 0.3, 1.0, -2.0]]).collect()).unwrap();
+    for md in [Mode::Best, Mode::Hybrid, Mode::Octree, Mode::Delta] {
         check(&one, Threshold::Absolute(1e-3), md, 0).unwrap();
     }
     // All vertices at one point, moving together.
-    let same = Animation::new(
-        vec![[0, 1, 2]],
-        (0..5).map(|f| vec![[f as f32, 2.0, 3.0]; 3]).collect(),
-    )
-    .unwrap();
+    let same = Animation::new(vec![[0, 1, 2]], (0..5).map(|f| vec![[f as f32, 2.0, 3.0]; 3]).collect()).unwrap();
     check(&same, Threshold::Absolute(0.01), Mode::Hybrid, 0).unwrap();
     // Coplanar grid deforming in its plane.
     let (base, tris) = grid(9, 9);
@@ -119,10 +104,7 @@ fn single_vertex_all_equal_and_coplanar() {
     let anim = animate(&flat, &tris, 6, Motion::Twist, 1.0, 0.0, 7);
     let anim = Animation::new(
         anim.triangles.clone(),
-        anim.frames
-            .iter()
-            .map(|f| f.iter().map(|p| [p[0], p[1] + 0.1 * p[0], 0.0]).collect())
-            .collect(),
+        anim.frames.iter().map(|f| f.iter().map(|p| [p[0], p[1] + 0.1 * p[0], 0.0]).collect()).collect(),
     )
     .unwrap();
     for pct in [0.01, 0.5, 5.0, 50.0] {
@@ -149,10 +131,7 @@ fn refuses_thresholds_float32_cannot_honour() {
     opts.device = Device::Cpu;
     match Encoder::new(opts).encode(&anim) {
         Err(Error::ThresholdTooFine { .. }) => {}
-        other => panic!(
-            "expected ThresholdTooFine, got {:?}",
-            other.map(|e| e.bytes.len())
-        ),
+        other => panic!("expected ThresholdTooFine, got {:?}", other.map(|e| e.bytes.len())),
     }
 }
 
@@ -166,37 +145,20 @@ fn hybrid_is_no_larger_than_either_coder_alone() {
             let h = check(&anim, t, Mode::Hybrid, 0).unwrap();
             let o = check(&anim, t, Mode::Octree, 0).unwrap();
             let d = check(&anim, t, Mode::Delta, 0).unwrap();
-            assert!(
-                h <= o.min(d),
-                "{m:?} {pct}%: hybrid {h} > min(octree {o}, delta {d})"
-            );
+            assert!(h <= o.min(d), "{m:?} {pct}%: hybrid {h} > min(octree {o}, delta {d})");
         }
     }
 }
 
 #[test]
 fn bad_animations_are_rejected_with_clear_errors() {
-    let nan = Animation {
-        triangles: vec![],
-        frames: vec![vec![[0.0, f32::NAN, 0.0]]],
-        frame_rate: None,
-        start_frame: None,
-    };
-    let e = Encoder::new(EncodeOptions::new(Threshold::Absolute(0.1)))
-        .encode(&nan)
-        .unwrap_err()
-        .to_string();
+    let nan =
+        Animation { triangles: vec![], frames: vec![vec![[0.0, f32::NAN, 0.0]]], frame_rate: None, start_frame: None };
+    let e = Encoder::new(EncodeOptions::new(Threshold::Absolute(0.1))).encode(&nan).unwrap_err().to_string();
     assert!(e.contains("frame 0, vertex 0") && e.contains("NaN"), "{e}");
-    let bad_tri = Animation {
-        triangles: vec![[0, 1, 5]],
-        frames: vec![vec![[0.0; 3]; 3]],
-        frame_rate: None,
-        start_frame: None,
-    };
-    let e = Encoder::new(EncodeOptions::new(Threshold::Absolute(0.1)))
-        .encode(&bad_tri)
-        .unwrap_err()
-        .to_string();
+    let bad_tri =
+        Animation { triangles: vec![[0, 1, 5]], frames: vec![vec![[0.0; 3]; 3]], frame_rate: None, start_frame: None };
+    let e = Encoder::new(EncodeOptions::new(Threshold::Absolute(0.1))).encode(&bad_tri).unwrap_err().to_string();
     assert!(e.contains("triangle 0 refers to vertex 5"), "{e}");
     let ragged = Animation {
         triangles: vec![],
@@ -204,10 +166,7 @@ fn bad_animations_are_rejected_with_clear_errors() {
         frame_rate: None,
         start_frame: None,
     };
-    let e = Encoder::new(EncodeOptions::new(Threshold::Absolute(0.1)))
-        .encode(&ragged)
-        .unwrap_err()
-        .to_string();
+    let e = Encoder::new(EncodeOptions::new(Threshold::Absolute(0.1))).encode(&ragged).unwrap_err().to_string();
     assert!(e.contains("frame 1 has 2 vertices"), "{e}");
     let ok = Animation::new(vec![], vec![vec![[0.0; 3]; 3]]).unwrap();
     for t in [0.0, -1.0, f64::NAN, f64::INFINITY] {
@@ -217,7 +176,5 @@ fn bad_animations_are_rejected_with_clear_errors() {
         ));
     }
     let empty = Animation::default();
-    assert!(Encoder::new(EncodeOptions::new(Threshold::Absolute(0.1)))
-        .encode(&empty)
-        .is_err());
+    assert!(Encoder::new(EncodeOptions::new(Threshold::Absolute(0.1))).encode(&empty).is_err());
 }

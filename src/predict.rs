@@ -1,0 +1,156 @@
+//! The space-time predictive coder (frame kind "predict"): beyond the paper.
+//!
+//! Each vertex, in index order, is predicted from what the decoder already has: its position in the
+//! previous frame, plus (predictor 1) the mean motion of its mesh neighbours already decoded in this
+//! frame, or (predictor 2) its own velocity over the last two frames corrected by its decoded
+//! neighbours' change of velocity (a Dynapack-style space-time predictor). The residual is quantized
+//! per axis at the intra step, choosing among the lattice points that meet the bound the one with the
+//! smallest residual (the guarantee is a ball, not a cube), and coded with adaptive models whose
+//! context is the size of the neighbours' residuals.
+
+use crate::animation::Adjacency;
+use crate::intcoder::IntModel;
+use crate::lattice::{round_div, within};
+use crate::rangecoder::BitIo;
+
+/// Number of predictors; part of the format.
+pub const PREDICTORS: u32 = 3;
+const CTX: usize = 6;
+
+/// Adaptive contexts of the predictive coder, kept across the frames of a key-frame interval.
+#[derive(Clone, Debug, Default)]
+pub struct PredictModels {
+    resid: [[IntModel; 3]; CTX],
+}
+
+/// Encoder-side inputs of one predictive frame.
+pub struct PredictEnc<'a> {
+    pub orig: &'a [[i32; 3]],
+    pub r2: u32,
+    pub predictor: u32,
+}
+
+#[inline]
+fn ctx_of(sum_abs: i64, n: i64) -> usize {
+    if n == 0 {
+        return CTX - 1;
+    }
+    // Mean absolute residual per coordinate of the decoded neighbours, in quarter steps.
+    let m = (4 * sum_abs) / (3 * n);
+    match m {
+        0 => 0,
+        1..=2 => 1,
+        3..=6 => 2,
+        7..=16 => 3,
+        _ => 4,
+    }
+}
+
+/// Codes one predictive frame; returns the reconstruction. `prev2` is the frame before `prev` when
+/// the interval has one. Encoder: pass `enc`; decoder: `None`.
+#[allow(clippy::too_many_arguments)]
+pub fn code_predict<B: BitIo>(
+    io: &mut B,
+    prev: &[[i32; 3]],
+    prev2: Option<&[[i32; 3]]>,
+    adj: &Adjacency,
+    step: i32,
+    enc: Option<PredictEnc<'_>>,
+    models: &mut PredictModels,
+) -> Result<Vec<[i32; 3]>, String> {
+    let predictor = io.bits(enc.as_ref().map_or(0, |e| e.predictor), 2);
+    if predictor >= PREDICTORS {
+        return Err(format!("unknown predictor {predictor}"));
+    }
+    let n = prev.len();
+    let mut rec = vec![[0i32; 3]; n];
+    // Per vertex: decoded motion minus its own base velocity, and |residual| sum.
+    let mut excess = vec![[0i32; 3]; n];
+    let mut rabs = vec![0i32; n];
+    let vel = |v: usize| -> [i32; 3] {
+        match (predictor, prev2) {
+            (2, Some(p2)) => [prev[v][0] - p2[v][0], prev[v][1] - p2[v][1], prev[v][2] - p2[v][2]],
+            _ => [0; 3],
+        }
+    };
+    let s = step as i64;
+    for v in 0..n {
+        let base = vel(v);
+        let mut corr = [0i64; 3];
+        let mut cnt = 0i64;
+        let mut sabs = 0i64;
+        if predictor > 0 {
+            for &nb in adj.neighbours(v) {
+                let nb = nb as usize;
+                if nb >= v {
+                    break; // rows are sorted: the rest are not decoded yet
+                }
+                for a in 0..3 {
+                    corr[a] += excess[nb][a] as i64;
+                }
+                sabs += rabs[nb] as i64;
+                cnt += 1;
+            }
+        } else {
+            for &nb in adj.neighbours(v) {
+                if nb as usize >= v {
+                    break;
+                }
+                sabs += rabs[nb as usize] as i64;
+                cnt += 1;
+            }
+        }
+        let mut pred = [0i32; 3];
+        for a in 0..3 {
+            let c = if cnt > 0 { round_div(corr[a], cnt) } else { 0 };
+            pred[a] = (prev[v][a] as i64 + base[a] as i64 + c).clamp(-(1 << 29), 1 << 29) as i32;
+        }
+        let ctx = ctx_of(sabs, cnt);
+        // Encoder: nearest lattice point, then the cheapest one toward the prediction that still
+        // meets the bound.
+        let want: [i32; 3] = match enc.as_ref() {
+            Some(e) => {
+                let o = e.orig[v];
+                let mut r = [0i32; 3];
+                for a in 0..3 {
+                    r[a] = round_div(o[a] as i64 - pred[a] as i64, s) as i32;
+                }
+                let at = |r: [i32; 3]| [pred[0] + r[0] * step, pred[1] + r[1] * step, pred[2] + r[2] * step];
+                debug_assert!(within(at(r), o, e.r2));
+                let mut best = r;
+                let mut best_cost = r.iter().map(|x| x.unsigned_abs()).sum::<u32>();
+                for mask in 1..8u32 {
+                    let mut c = r;
+                    let mut changed = false;
+                    for a in 0..3 {
+                        if mask & (1 << a) != 0 && c[a] != 0 {
+                            c[a] -= c[a].signum();
+                            changed = true;
+                        }
+                    }
+                    let cost = c.iter().map(|x| x.unsigned_abs()).sum::<u32>();
+                    if changed && cost < best_cost && within(at(c), o, e.r2) {
+                        best = c;
+                        best_cost = cost;
+                    }
+                }
+                best
+            }
+            None => [0; 3],
+        };
+        let mut r = [0i32; 3];
+        for a in 0..3 {
+            r[a] = models.resid[ctx][a].code(io, want[a]);
+            let x = pred[a] as i64 + r[a] as i64 * s;
+            if x.abs() > 1 << 29 {
+                return Err(format!("vertex {v}: position out of range"));
+            }
+            rec[v][a] = x as i32;
+            excess[v][a] = rec[v][a] - prev[v][a] - base[a];
+        }
+        rabs[v] =
+            r[0].unsigned_abs().saturating_add(r[1].unsigned_abs()).saturating_add(r[2].unsigned_abs()).min(1 << 20)
+                as i32;
+    }
+    Ok(rec)
+}
