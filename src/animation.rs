@@ -18,12 +18,7 @@ pub struct Animation {
 impl Animation {
     /// Builds an animation from its parts, checking it (see [`Animation::validate`]).
     pub fn new(triangles: Vec<[u32; 3]>, frames: Vec<Vec<[f32; 3]>>) -> Result<Self> {
-        let a = Animation {
-            triangles,
-            frames,
-            frame_rate: None,
-            start_frame: None,
-        };
+        let a = Animation { triangles, frames, frame_rate: None, start_frame: None };
         a.validate()?;
         Ok(a)
     }
@@ -102,9 +97,7 @@ impl Animation {
     /// percentage thresholds refer.
     pub fn largest_extent(&self) -> f64 {
         let (lo, hi) = self.bounds(0);
-        (0..3)
-            .map(|a| hi[a] as f64 - lo[a] as f64)
-            .fold(0.0, f64::max)
+        (0..3).map(|a| hi[a] as f64 - lo[a] as f64).fold(0.0, f64::max)
     }
 }
 
@@ -159,10 +152,7 @@ impl Adjacency {
             }
             out_start[v + 1] = out.len() as u32;
         }
-        Adjacency {
-            start: out_start,
-            list: out,
-        }
+        Adjacency { start: out_start, list: out }
     }
 
     /// Neighbours of `v`, ascending.

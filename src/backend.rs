@@ -46,14 +46,7 @@ pub trait Backend: Send {
         r2: u32,
     ) -> (Vec<[i32; 3]>, Vec<bool>);
     /// Failure mask of the delta coder's candidate bit depths.
-    fn delta_check(
-        &mut self,
-        prev: &[[i32; 3]],
-        orig: &[[i32; 3]],
-        min: [i32; 3],
-        range: [u32; 3],
-        r2: u32,
-    ) -> u32;
+    fn delta_check(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32;
     /// Accumulated stage times.
     fn times(&self) -> StageTimes;
     /// Adds stage times measured by helper backends (parallel trials) to this one's.
@@ -86,16 +79,9 @@ impl Backend for CpuBackend {
         let t = std::time::Instant::now();
         let total: usize = cells.iter().map(|c| c.len as usize).sum();
         let out = if total < PAR_GRAIN {
-            cells
-                .iter()
-                .map(|c| fit_accumulate(c, order, prev, orig))
-                .collect()
+            cells.iter().map(|c| fit_accumulate(c, order, prev, orig)).collect()
         } else {
-            cells
-                .par_iter()
-                .with_min_len(8)
-                .map(|c| fit_accumulate(c, order, prev, orig))
-                .collect()
+            cells.par_iter().with_min_len(8).map(|c| fit_accumulate(c, order, prev, orig)).collect()
         };
         self.times.fit += t.elapsed().as_secs_f64();
         out
@@ -138,14 +124,7 @@ impl Backend for CpuBackend {
         (pred, ok)
     }
 
-    fn delta_check(
-        &mut self,
-        prev: &[[i32; 3]],
-        orig: &[[i32; 3]],
-        min: [i32; 3],
-        range: [u32; 3],
-        r2: u32,
-    ) -> u32 {
+    fn delta_check(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32 {
         let t = std::time::Instant::now();
         let m = if prev.len() < PAR_GRAIN {
             delta_check(prev, orig, min, range, r2)

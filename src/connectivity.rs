@@ -36,9 +36,7 @@ pub fn code_triangles<B: BitIo>(
                 last - d
             };
             if idx < 0 || idx >= vertex_count as i64 {
-                return Err(format!(
-                    "triangle {t} refers to vertex {idx} of {vertex_count}"
-                ));
+                return Err(format!("triangle {t} refers to vertex {idx} of {vertex_count}"));
             }
             if idx as u64 == next {
                 next += 1;

@@ -72,26 +72,16 @@ pub fn code_delta<B: BitIo>(
     if models.trees.len() <= qi {
         models.trees.resize_with(qi + 1, || None);
     }
-    let trees =
-        models.trees[qi].get_or_insert_with(|| Box::new([0, 1, 2].map(|_| BitTree::new(q + 1))));
+    let trees = models.trees[qi].get_or_insert_with(|| Box::new([0, 1, 2].map(|_| BitTree::new(q + 1))));
     let mut out = Vec::with_capacity(prev.len());
     for (v, p) in prev.iter().enumerate() {
         let mut r = [0i32; 3];
         for a in 0..3 {
-            let want = enc.map_or(0, |(orig, _)| {
-                delta_quantize(orig[v][a].wrapping_sub(p[a]), min[a], step[a])
-            });
+            let want = enc.map_or(0, |(orig, _)| delta_quantize(orig[v][a].wrapping_sub(p[a]), min[a], step[a]));
             // A depth's tree has q+1 bits, enough for every level 0..=2^q.
-            let x = if bits[a] == 0 {
-                0
-            } else {
-                trees[a].code(io, want)
-            };
+            let x = if bits[a] == 0 { 0 } else { trees[a].code(io, want) };
             if x > levels[a] {
-                return Err(format!(
-                    "vertex {v}: delta level {x} above the {} levels of the frame",
-                    levels[a]
-                ));
+                return Err(format!("vertex {v}: delta level {x} above the {} levels of the frame", levels[a]));
             }
             let val = p[a] as i64 + min[a] as i64 + x as i64 * step[a] as i64;
             if val.abs() > 1 << 29 {

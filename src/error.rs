@@ -29,21 +29,13 @@ pub enum Error {
         "max error {max_error:e} is finer than float32 resolves at coordinates of magnitude {magnitude:e}; \
          use a max error of at least {min_max_error:e}"
     )]
-    ThresholdTooFine {
-        max_error: f64,
-        magnitude: f64,
-        min_max_error: f64,
-    },
+    ThresholdTooFine { max_error: f64, magnitude: f64, min_max_error: f64 },
     /// The data moves too far for the lattice at this threshold.
     #[error("frame {frame}: coordinates span more than 2^28 lattice units (threshold {max_error:e}); use a coarser max error")]
     RangeTooLarge { frame: usize, max_error: f64 },
     /// A `.hym` stream is malformed, truncated or damaged.
     #[error("corrupt stream at byte {offset}{}: {message}", frame.map(|f| format!(" (frame {f})")).unwrap_or_default())]
-    Corrupt {
-        offset: u64,
-        frame: Option<usize>,
-        message: String,
-    },
+    Corrupt { offset: u64, frame: Option<usize>, message: String },
     /// The stream is valid but of a version or feature this build does not know.
     #[error("unsupported stream: {0}")]
     Unsupported(String),
@@ -57,22 +49,12 @@ pub enum Error {
 
 impl Error {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io {
-            path: path.into(),
-            source,
-        }
+        Error::Io { path: path.into(), source }
     }
     pub(crate) fn bad_input(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
-        Error::BadInput {
-            path: path.into(),
-            message: message.into(),
-        }
+        Error::BadInput { path: path.into(), message: message.into() }
     }
     pub(crate) fn corrupt(offset: u64, frame: Option<usize>, message: impl Into<String>) -> Self {
-        Error::Corrupt {
-            offset,
-            frame,
-            message: message.into(),
-        }
+        Error::Corrupt { offset, frame, message: message.into() }
     }
 }

@@ -70,11 +70,7 @@ struct Buf {
 
 impl Buf {
     fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
-        Buf {
-            buf: None,
-            usage,
-            label,
-        }
+        Buf { buf: None, usage, label }
     }
     fn ensure(&mut self, dev: &wgpu::Device, size: u64) -> &wgpu::Buffer {
         let size = size.max(16).next_multiple_of(16);
@@ -134,9 +130,7 @@ impl GpuKernels {
     pub fn new() -> Result<Self> {
         // Mesa's device-select layer tries to reach a Wayland compositor and complains on stderr when
         // there is none (headless machines, CI); it has nothing to select there.
-        if std::env::var_os("XDG_RUNTIME_DIR").is_none()
-            && std::env::var_os("NODEVICE_SELECT").is_none()
-        {
+        if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none() {
             std::env::set_var("NODEVICE_SELECT", "1");
         }
         // Compute only: the primary backends (Vulkan, Metal, DX12), so no GL/EGL display probing;
@@ -154,8 +148,7 @@ impl GpuKernels {
         let al = adapter.limits();
         limits.max_storage_buffer_binding_size = al.max_storage_buffer_binding_size;
         limits.max_buffer_size = al.max_buffer_size;
-        limits.max_storage_buffers_per_shader_stage =
-            limits.max_storage_buffers_per_shader_stage.max(8);
+        limits.max_storage_buffers_per_shader_stage = limits.max_storage_buffers_per_shader_stage.max(8);
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("hymesh"),
             required_limits: limits,
@@ -207,10 +200,8 @@ impl GpuKernels {
 
     /// Uploads one frame's previous reconstruction and snapped originals.
     pub fn upload_frame(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]]) {
-        self.prev
-            .write(&self.device, &self.queue, bytemuck::cast_slice(prev));
-        self.orig
-            .write(&self.device, &self.queue, bytemuck::cast_slice(orig));
+        self.prev.write(&self.device, &self.queue, bytemuck::cast_slice(prev));
+        self.orig.write(&self.device, &self.queue, bytemuck::cast_slice(orig));
         self.frame_len = prev.len();
     }
 
@@ -218,10 +209,7 @@ impl GpuKernels {
         let entries: Vec<wgpu::BindGroupEntry> = bufs
             .iter()
             .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
-                binding: i as u32,
-                resource: b.as_entire_binding(),
-            })
+            .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
             .collect();
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: None,
@@ -239,14 +227,9 @@ impl GpuKernels {
     ) -> Vec<Vec<u8>> {
         let total: u64 = read.iter().map(|r| r.1.next_multiple_of(16)).sum();
         let staging = self.staging.ensure(&self.device, total).clone();
-        let mut enc = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
         {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: None,
-                timestamp_writes: None,
-            });
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None });
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, bg, &[]);
             pass.dispatch_workgroups(g.0, g.1, 1);
@@ -264,9 +247,7 @@ impl GpuKernels {
         let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
         let mut out = Vec::new();
         {
-            let view = staging
-                .get_mapped_range(0..total.max(16))
-                .expect("mapped staging buffer");
+            let view = staging.get_mapped_range(0..total.max(16)).expect("mapped staging buffer");
             let mut off = 0usize;
             for (_, len) in read {
                 out.push(view[off..off + *len as usize].to_vec());
@@ -284,12 +265,7 @@ impl GpuKernels {
             let mut s = 0;
             while s < c.len {
                 let len = CHUNK.min(c.len - s);
-                chunks.push(Chunk {
-                    cell: ci as u32,
-                    start: c.start + s,
-                    len,
-                    pad: 0,
-                });
+                chunks.push(Chunk { cell: ci as u32, start: c.start + s, len, pad: 0 });
                 s += len;
             }
         }
@@ -304,22 +280,10 @@ impl GpuKernels {
         let prev = self.prev.buf.clone().expect("frame uploaded");
         let orig = self.orig.buf.clone().expect("frame uploaded");
         let entries = [
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: prev.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: orig.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: ob.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 3,
-                resource: cb.as_entire_binding(),
-            },
+            wgpu::BindGroupEntry { binding: 0, resource: prev.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 1, resource: orig.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 2, resource: ob.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 3, resource: cb.as_entire_binding() },
             wgpu::BindGroupEntry {
                 binding: 4,
                 resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
@@ -328,10 +292,7 @@ impl GpuKernels {
                     size: std::num::NonZeroU64::new(chunk_bytes.max(16)),
                 }),
             },
-            wgpu::BindGroupEntry {
-                binding: 5,
-                resource: sb.as_entire_binding(),
-            },
+            wgpu::BindGroupEntry { binding: 5, resource: sb.as_entire_binding() },
         ];
         let bg = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("fit_accumulate"),
@@ -373,40 +334,21 @@ impl GpuKernels {
         let vb = self.vectors.write(d, q, bytemuck::cast_slice(vectors));
         let pb = self.pred.ensure(d, (order.len() * 12) as u64).clone();
         let fb = self.fail.write(d, q, &vec![0u8; cells.len() * 4]);
-        let params = CheckParams {
-            r2,
-            slots: order.len() as u32,
-            pad: [0; 2],
-        };
-        let ub = self
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("check params"),
-                contents: bytemuck::bytes_of(&params),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
+        let params = CheckParams { r2, slots: order.len() as u32, pad: [0; 2] };
+        let ub = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("check params"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
         let prev = self.prev.buf.clone().expect("frame uploaded");
         let orig = self.orig.buf.clone().expect("frame uploaded");
         let check = self.check.clone();
         let bg = self.bind(&check, &[&prev, &orig, &ob, &cb, &sb, &vb, &ub, &pb, &fb]);
         let g = groups(order.len() as u32, WORKGROUP);
-        let raw = self.run(
-            &check,
-            &bg,
-            g,
-            &[
-                (&pb, (order.len() * 12) as u64),
-                (&fb, (cells.len() * 4) as u64),
-            ],
-        );
-        let pred: Vec<[i32; 3]> = bytemuck::cast_slice::<u8, i32>(&raw[0])
-            .chunks_exact(3)
-            .map(|c| [c[0], c[1], c[2]])
-            .collect();
-        let ok = bytemuck::cast_slice::<u8, u32>(&raw[1])
-            .iter()
-            .map(|&f| f == 0)
-            .collect();
+        let raw = self.run(&check, &bg, g, &[(&pb, (order.len() * 12) as u64), (&fb, (cells.len() * 4) as u64)]);
+        let pred: Vec<[i32; 3]> =
+            bytemuck::cast_slice::<u8, i32>(&raw[0]).chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let ok = bytemuck::cast_slice::<u8, u32>(&raw[1]).iter().map(|&f| f == 0).collect();
         (pred, ok)
     }
 
@@ -419,24 +361,17 @@ impl GpuKernels {
             n: self.frame_len as u32,
             pad: [0; 2],
         };
-        let ub = self
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("delta params"),
-                contents: bytemuck::bytes_of(&params),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
+        let ub = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("delta params"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
         let fb = self.fail.write(&self.device, &self.queue, &[0u8; 16]);
         let prev = self.prev.buf.clone().expect("frame uploaded");
         let orig = self.orig.buf.clone().expect("frame uploaded");
         let delta = self.delta.clone();
         let bg = self.bind(&delta, &[&prev, &orig, &ub, &fb]);
-        let raw = self.run(
-            &delta,
-            &bg,
-            groups(self.frame_len as u32, WORKGROUP),
-            &[(&fb, 4)],
-        );
+        let raw = self.run(&delta, &bg, groups(self.frame_len as u32, WORKGROUP), &[(&fb, 4)]);
         u32::from_le_bytes(raw[0][..4].try_into().unwrap())
     }
 }
@@ -449,10 +384,7 @@ pub struct GpuBackend {
 
 impl GpuBackend {
     pub fn new() -> Result<Self> {
-        Ok(GpuBackend {
-            k: GpuKernels::new()?,
-            times: StageTimes::default(),
-        })
+        Ok(GpuBackend { k: GpuKernels::new()?, times: StageTimes::default() })
     }
 }
 
@@ -495,14 +427,7 @@ impl Backend for GpuBackend {
         r
     }
 
-    fn delta_check(
-        &mut self,
-        _prev: &[[i32; 3]],
-        _orig: &[[i32; 3]],
-        min: [i32; 3],
-        range: [u32; 3],
-        r2: u32,
-    ) -> u32 {
+    fn delta_check(&mut self, _prev: &[[i32; 3]], _orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32 {
         let t = Instant::now();
         let r = self.k.delta_check(min, range, r2);
         self.times.check += t.elapsed().as_secs_f64();

@@ -96,10 +96,7 @@ impl BitTree {
 
     pub fn new(bits: u32) -> Self {
         let m = bits.min(Self::MODELLED);
-        BitTree {
-            bits,
-            nodes: vec![Prob::default(); 1 << m],
-        }
+        BitTree { bits, nodes: vec![Prob::default(); 1 << m] }
     }
 
     pub fn code<B: BitIo>(&mut self, io: &mut B, value: u32) -> u32 {
@@ -128,25 +125,11 @@ mod tests {
 
     #[test]
     fn integers_round_trip() {
-        let values: Vec<i32> = [
-            0,
-            1,
-            -1,
-            2,
-            -2,
-            3,
-            7,
-            -8,
-            100,
-            -1000,
-            65535,
-            -65536,
-            1 << 20,
-        ]
-        .into_iter()
-        .chain([i32::MAX, -i32::MAX, (1 << 30) + 12345])
-        .chain((0..2000).map(|i| ((i * 7919) % 201) - 100))
-        .collect();
+        let values: Vec<i32> = [0, 1, -1, 2, -2, 3, 7, -8, 100, -1000, 65535, -65536, 1 << 20]
+            .into_iter()
+            .chain([i32::MAX, -i32::MAX, (1 << 30) + 12345])
+            .chain((0..2000).map(|i| ((i * 7919) % 201) - 100))
+            .collect();
         let mut m = [IntModel::default(), IntModel::default()];
         let mut enc = RangeEncoder::new();
         for (i, &v) in values.iter().enumerate() {
@@ -158,10 +141,7 @@ mod tests {
         let mut dec = RangeDecoder::new(&bytes);
         for (i, &v) in values.iter().enumerate() {
             assert_eq!(m[i % 2].code(&mut dec, 0), v);
-            assert_eq!(
-                m[1].code_unsigned(&mut dec, 0),
-                v.unsigned_abs().min((1 << 31) - 2)
-            );
+            assert_eq!(m[1].code_unsigned(&mut dec, 0), v.unsigned_abs().min((1 << 31) - 2));
         }
     }
 
@@ -169,9 +149,7 @@ mod tests {
     fn bit_tree_round_trip() {
         for bits in [0u32, 1, 3, 10, 14, 20] {
             let mask = ((1u64 << bits) - 1) as u32;
-            let vals: Vec<u32> = (0..500u32)
-                .map(|i| i.wrapping_mul(2654435761) & mask)
-                .collect();
+            let vals: Vec<u32> = (0..500u32).map(|i| i.wrapping_mul(2654435761) & mask).collect();
             let mut t = BitTree::new(bits);
             let mut enc = RangeEncoder::new();
             for &v in &vals {

@@ -17,9 +17,7 @@ pub struct IntraModels {
 
 /// Quantizes a snapped frame to the intra grid of step `step` (indices, not positions).
 pub fn intra_quantize(orig: &[[i32; 3]], step: i32) -> Vec<[i32; 3]> {
-    orig.iter()
-        .map(|o| o.map(|c| round_div(c as i64, step as i64) as i32))
-        .collect()
+    orig.iter().map(|o| o.map(|c| round_div(c as i64, step as i64) as i32)).collect()
 }
 
 /// Codes the grid indices of one key frame; returns the reconstructed lattice positions.

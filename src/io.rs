@@ -38,19 +38,13 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<ObjMesh> {
                 let mut p = [0f32; 3];
                 for (a, slot) in p.iter_mut().enumerate() {
                     let tok = it.next().ok_or_else(|| {
-                        Error::bad_input(
-                            path,
-                            format!("line {}: vertex has {a} coordinates, expected 3", ln + 1),
-                        )
+                        Error::bad_input(path, format!("line {}: vertex has {a} coordinates, expected 3", ln + 1))
                     })?;
-                    *slot = tok.parse::<f32>().map_err(|_| {
-                        Error::bad_input(path, format!("line {}: bad coordinate {tok:?}", ln + 1))
-                    })?;
+                    *slot = tok
+                        .parse::<f32>()
+                        .map_err(|_| Error::bad_input(path, format!("line {}: bad coordinate {tok:?}", ln + 1)))?;
                     if !slot.is_finite() {
-                        return Err(Error::bad_input(
-                            path,
-                            format!("line {}: non-finite coordinate {tok:?}", ln + 1),
-                        ));
+                        return Err(Error::bad_input(path, format!("line {}: non-finite coordinate {tok:?}", ln + 1)));
                     }
                 }
                 m.positions.push(p);
@@ -59,27 +53,21 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<ObjMesh> {
                 poly.clear();
                 for tok in it {
                     let first = tok.split('/').next().unwrap_or("");
-                    let idx: i64 = first.parse().map_err(|_| {
-                        Error::bad_input(path, format!("line {}: bad face index {tok:?}", ln + 1))
-                    })?;
+                    let idx: i64 = first
+                        .parse()
+                        .map_err(|_| Error::bad_input(path, format!("line {}: bad face index {tok:?}", ln + 1)))?;
                     let n = m.positions.len() as i64;
                     let zero_based = if idx > 0 { idx - 1 } else { n + idx };
                     if idx == 0 || zero_based < 0 || zero_based >= n {
                         return Err(Error::bad_input(
                             path,
-                            format!(
-                                "line {}: face index {idx} outside the {n} vertices defined so far",
-                                ln + 1
-                            ),
+                            format!("line {}: face index {idx} outside the {n} vertices defined so far", ln + 1),
                         ));
                     }
                     poly.push(zero_based as u32);
                 }
                 if poly.len() < 3 {
-                    return Err(Error::bad_input(
-                        path,
-                        format!("line {}: face with {} vertices", ln + 1, poly.len()),
-                    ));
+                    return Err(Error::bad_input(path, format!("line {}: face with {} vertices", ln + 1, poly.len())));
                 }
                 for i in 1..poly.len() - 1 {
                     m.triangles.push([poly[0], poly[i], poly[i + 1]]);
@@ -107,35 +95,29 @@ pub type Pc2 = (Vec<Vec<[f32; 3]>>, f32, f32);
 /// Parses a Point Cache 2 file.
 pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<Pc2> {
     if bytes.len() < 32 || &bytes[..12] != PC2_MAGIC {
-        return Err(Error::bad_input(
-            path,
-            "not a Point Cache 2 file (expected signature POINTCACHE2)",
-        ));
+        return Err(Error::bad_input(path, "not a Point Cache 2 file (expected signature POINTCACHE2)"));
     }
     let i32_at = |o: usize| i32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
     let f32_at = |o: usize| f32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
     let version = i32_at(12);
     if version != 1 {
-        return Err(Error::bad_input(
-            path,
-            format!("PC2 version {version}, expected 1"),
-        ));
+        return Err(Error::bad_input(path, format!("PC2 version {version}, expected 1")));
     }
     let points = i32_at(16);
     let start = f32_at(20);
     let rate = f32_at(24);
     let samples = i32_at(28);
     if points <= 0 || samples <= 0 {
-        return Err(Error::bad_input(
-            path,
-            format!("PC2 header: {points} points, {samples} samples"),
-        ));
+        return Err(Error::bad_input(path, format!("PC2 header: {points} points, {samples} samples")));
     }
     let need = (points as u64) * (samples as u64) * 12 + 32;
     if (bytes.len() as u64) < need {
         return Err(Error::bad_input(
             path,
-            format!("PC2 truncated: header promises {samples} frames of {points} points ({need} bytes), file has {}", bytes.len()),
+            format!(
+                "PC2 truncated: header promises {samples} frames of {points} points ({need} bytes), file has {}",
+                bytes.len()
+            ),
         ));
     }
     let (p, s) = (points as usize, samples as usize);
@@ -194,10 +176,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let res = (|| -> std::io::Result<()> {
         let mut f = fs::File::create(&tmp)?;
@@ -261,28 +240,15 @@ pub fn read_obj_folder(dir: &Path) -> Result<Animation> {
         if m.positions.len() != frames[0].len() {
             return Err(Error::bad_input(
                 f,
-                format!(
-                    "{} vertices, but {} has {}",
-                    m.positions.len(),
-                    files[0].display(),
-                    frames[0].len()
-                ),
+                format!("{} vertices, but {} has {}", m.positions.len(), files[0].display(), frames[0].len()),
             ));
         }
         if m.triangles != first.triangles {
-            return Err(Error::bad_input(
-                f,
-                format!("triangle list differs from {}", files[0].display()),
-            ));
+            return Err(Error::bad_input(f, format!("triangle list differs from {}", files[0].display())));
         }
         frames.push(m.positions);
     }
-    let a = Animation {
-        triangles: first.triangles,
-        frames,
-        frame_rate: None,
-        start_frame: None,
-    };
+    let a = Animation { triangles: first.triangles, frames, frame_rate: None, start_frame: None };
     Ok(a)
 }
 
@@ -292,26 +258,18 @@ pub fn read_animation(input: &Path, mesh: Option<&Path>) -> Result<Animation> {
     if input.is_dir() {
         return read_obj_folder(input);
     }
-    let ext = input
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
+    let ext = input.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     match ext.as_str() {
         "pc2" => {
             let bytes = read_file(input)?;
             let (frames, start, rate) = parse_pc2(&bytes, input)?;
-            let mesh_path = mesh
-                .map(Path::to_path_buf)
-                .unwrap_or_else(|| input.with_extension("obj"));
+            let mesh_path = mesh.map(Path::to_path_buf).unwrap_or_else(|| input.with_extension("obj"));
             let obj = if mesh_path.exists() || mesh.is_some() {
                 read_obj(&mesh_path)?
             } else {
                 return Err(Error::bad_input(
                     input,
-                    format!(
-                        "no triangle list: {} does not exist (give one with --mesh FILE.obj)",
-                        mesh_path.display()
-                    ),
+                    format!("no triangle list: {} does not exist (give one with --mesh FILE.obj)", mesh_path.display()),
                 ));
             };
             if obj.positions.len() != frames[0].len() {
@@ -325,12 +283,7 @@ pub fn read_animation(input: &Path, mesh: Option<&Path>) -> Result<Animation> {
                     ),
                 ));
             }
-            let mut a = Animation {
-                triangles: obj.triangles,
-                frames,
-                frame_rate: None,
-                start_frame: Some(start),
-            };
+            let mut a = Animation { triangles: obj.triangles, frames, frame_rate: None, start_frame: Some(start) };
             if rate.is_finite() && rate > 0.0 {
                 a.frame_rate = Some(1.0 / rate);
             }
@@ -338,12 +291,7 @@ pub fn read_animation(input: &Path, mesh: Option<&Path>) -> Result<Animation> {
         }
         "obj" => {
             let m = read_obj(input)?;
-            Ok(Animation {
-                triangles: m.triangles,
-                frames: vec![m.positions],
-                frame_rate: None,
-                start_frame: None,
-            })
+            Ok(Animation { triangles: m.triangles, frames: vec![m.positions], frame_rate: None, start_frame: None })
         }
         _ => Err(Error::bad_input(
             input,
@@ -355,14 +303,8 @@ pub fn read_animation(input: &Path, mesh: Option<&Path>) -> Result<Animation> {
 /// Writes frames as `path` (.pc2) plus the triangle list as OBJ beside it (frame 0's positions).
 pub fn write_pc2(path: &Path, anim: &Animation) -> Result<()> {
     let rate = anim.frame_rate.map_or(1.0, |r| 1.0 / r);
-    write_atomic(
-        path,
-        &pc2_bytes(&anim.frames, anim.start_frame.unwrap_or(0.0), rate),
-    )?;
-    write_atomic(
-        &path.with_extension("obj"),
-        obj_text(&anim.frames[0], &anim.triangles).as_bytes(),
-    )
+    write_atomic(path, &pc2_bytes(&anim.frames, anim.start_frame.unwrap_or(0.0), rate))?;
+    write_atomic(&path.with_extension("obj"), obj_text(&anim.frames[0], &anim.triangles).as_bytes())
 }
 
 /// Writes every frame as `dir/frame_NNNN.obj`.
@@ -382,11 +324,8 @@ mod tests {
 
     #[test]
     fn obj_fan_and_negative_indices() {
-        let m = parse_obj(
-            "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1/1 2/2 3/3 4/4\nf -1 -2 -3\n",
-            Path::new("t"),
-        )
-        .unwrap();
+        let m =
+            parse_obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1/1 2/2 3/3 4/4\nf -1 -2 -3\n", Path::new("t")).unwrap();
         assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3], [3, 2, 1]]);
         assert!(parse_obj("v 0 0 0\nf 1 2 3\n", Path::new("t")).is_err());
         assert!(parse_obj("v 0 nan 0\n", Path::new("t")).is_err());

@@ -42,9 +42,7 @@ impl Lattice {
     /// `max_abs`, anchored at `origin`. Fails when `t` is finer than float32 can honour.
     pub fn new(t: f64, origin: [f64; 3], max_abs: f64) -> Result<Lattice> {
         if !(t.is_finite() && t > 0.0) {
-            return Err(Error::InvalidThreshold(format!(
-                "max error must be a positive finite distance, got {t}"
-            )));
+            return Err(Error::InvalidThreshold(format!("max error must be a positive finite distance, got {t}")));
         }
         let unit = t / UNITS_PER_T;
         let out_mag = max_abs + t;
@@ -57,11 +55,7 @@ impl Lattice {
         // Demand a useful budget: at least 8 lattice units of radius (a quarter of T).
         if !(r >= 8.0) || span_units >= MAX_COORD as f64 {
             let min_t = (f32_err / 0.7).max(2.0 * max_abs * UNITS_PER_T / MAX_COORD as f64 * 1.01);
-            return Err(Error::ThresholdTooFine {
-                max_error: t,
-                magnitude: max_abs,
-                min_max_error: min_t,
-            });
+            return Err(Error::ThresholdTooFine { max_error: t, magnitude: max_abs, min_max_error: min_t });
         }
         let r2 = ((r * r) * (1.0 - 1e-9)).floor() as u32;
         Ok(Lattice { origin, unit, r2 })
@@ -142,19 +136,10 @@ mod tests {
 
     #[test]
     fn refuses_thresholds_below_float_resolution() {
-        assert!(matches!(
-            Lattice::new(1e-6, [0.0; 3], 1e6),
-            Err(Error::ThresholdTooFine { .. })
-        ));
+        assert!(matches!(Lattice::new(1e-6, [0.0; 3], 1e6), Err(Error::ThresholdTooFine { .. })));
         assert!(Lattice::new(1e-6, [0.0; 3], 1.0).is_ok());
-        assert!(matches!(
-            Lattice::new(0.0, [0.0; 3], 1.0),
-            Err(Error::InvalidThreshold(_))
-        ));
-        assert!(matches!(
-            Lattice::new(f64::NAN, [0.0; 3], 1.0),
-            Err(Error::InvalidThreshold(_))
-        ));
+        assert!(matches!(Lattice::new(0.0, [0.0; 3], 1.0), Err(Error::InvalidThreshold(_))));
+        assert!(matches!(Lattice::new(f64::NAN, [0.0; 3], 1.0), Err(Error::InvalidThreshold(_))));
     }
 
     #[test]
@@ -168,10 +153,7 @@ mod tests {
         for p in [[o[0] + r, o[1], o[2]], [o[0], o[1] - r, o[2]]] {
             assert!(within(p, o, l.r2));
             let out = l.to_f32(p);
-            let d: f64 = (0..3)
-                .map(|a| (out[a] as f64 - x[a] as f64).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let d: f64 = (0..3).map(|a| (out[a] as f64 - x[a] as f64).powi(2)).sum::<f64>().sqrt();
             assert!(d <= t, "{d} > {t}");
         }
     }

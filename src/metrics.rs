@@ -54,10 +54,6 @@ pub fn compare(original: &Animation, decoded: &Animation) -> ErrorStats {
         }
     }
     s.rms_error = (sq / n.max(1) as f64).sqrt();
-    s.kg_error = if dev > 0.0 {
-        100.0 * (sq / dev).sqrt()
-    } else {
-        0.0
-    };
+    s.kg_error = if dev > 0.0 { 100.0 * (sq / dev).sqrt() } else { 0.0 };
     s
 }

@@ -85,18 +85,9 @@ pub fn root_cell(prev: &[[i32; 3]]) -> CellGeom {
             hi[a] = hi[a].max(p[a]);
         }
     }
-    let ext = (0..3)
-        .map(|a| (hi[a] as i64 - lo[a] as i64) as u64)
-        .max()
-        .unwrap_or(0);
+    let ext = (0..3).map(|a| (hi[a] as i64 - lo[a] as i64) as u64).max().unwrap_or(0);
     let h = 64 - ext.leading_zeros();
-    CellGeom {
-        origin: lo,
-        h,
-        start: 0,
-        len: prev.len() as u32,
-        _pad: [0; 2],
-    }
+    CellGeom { origin: lo, h, start: 0, len: prev.len() as u32, _pad: [0; 2] }
 }
 
 /// Splits `cell`'s vertices (`order[start..start+len]`) into its non-empty octants, appending their
@@ -144,13 +135,7 @@ fn split_cell(
                     *o += 1 << h;
                 }
             }
-            next_cells.push(CellGeom {
-                origin,
-                h,
-                start: offs[k] as u32,
-                len: count[k],
-                _pad: [0; 2],
-            });
+            next_cells.push(CellGeom { origin, h, start: offs[k] as u32, len: count[k], _pad: [0; 2] });
         }
     }
 }
@@ -177,11 +162,7 @@ pub fn code_octree<B: BitIo>(
     mut enc: Option<OctreeEnc<'_>>,
     models: &mut OctreeModels,
 ) -> Result<(Vec<[i32; 3]>, OctreeStats), String> {
-    let vec_step = models
-        .vec_step
-        .code_unsigned(io, enc.as_ref().map_or(0, |e| e.vec_step as u32 - 1))
-        as i64
-        + 1;
+    let vec_step = models.vec_step.code_unsigned(io, enc.as_ref().map_or(0, |e| e.vec_step as u32 - 1)) as i64 + 1;
     if vec_step > MAX_VECTOR as i64 {
         return Err(format!("vector step {vec_step} out of range"));
     }
@@ -191,11 +172,7 @@ pub fn code_octree<B: BitIo>(
         return Err(format!("depth limit {max_depth} above {MAX_DEPTH_LIMIT}"));
     }
     // Residual step: coded so the decoder does not need the lattice (it is the intra step).
-    let resid_step = models
-        .vec_step
-        .code_unsigned(io, enc.as_ref().map_or(0, |e| e.resid_step as u32 - 1))
-        as i64
-        + 1;
+    let resid_step = models.vec_step.code_unsigned(io, enc.as_ref().map_or(0, |e| e.resid_step as u32 - 1)) as i64 + 1;
     if resid_step > MAX_VECTOR as i64 {
         return Err(format!("residual step {resid_step} out of range"));
     }
@@ -213,50 +190,29 @@ pub fn code_octree<B: BitIo>(
         // Encoder: fit and check the whole level at once.
         let decisions: Vec<Decision> = match enc.as_mut() {
             Some(e) => {
-                let missing: Vec<CellGeom> = cells
-                    .iter()
-                    .filter(|c| !e.fit_cache.contains_key(&(depth, c.origin)))
-                    .copied()
-                    .collect();
+                let missing: Vec<CellGeom> =
+                    cells.iter().filter(|c| !e.fit_cache.contains_key(&(depth, c.origin))).copied().collect();
                 if !missing.is_empty() {
                     let sums = e.backend.fit_level(&missing, &order, prev, e.orig);
                     for (c, s) in missing.iter().zip(&sums) {
                         e.fit_cache.insert((depth, c.origin), solve(s));
                     }
                 }
-                let q: Vec<[[i32; 3]; 8]> = cells
-                    .iter()
-                    .map(|c| quantize_vectors(&e.fit_cache[&(depth, c.origin)], vec_step))
-                    .collect();
-                let lat: Vec<[[i32; 3]; 8]> = q
-                    .iter()
-                    .map(|c| c.map(|v| v.map(|x| x * vec_step)))
-                    .collect();
-                let (_, ok) = e
-                    .backend
-                    .check_level(&cells, &lat, &order, prev, e.orig, e.r2);
+                let q: Vec<[[i32; 3]; 8]> =
+                    cells.iter().map(|c| quantize_vectors(&e.fit_cache[&(depth, c.origin)], vec_step)).collect();
+                let lat: Vec<[[i32; 3]; 8]> = q.iter().map(|c| c.map(|v| v.map(|x| x * vec_step))).collect();
+                let (_, ok) = e.backend.check_level(&cells, &lat, &order, prev, e.orig, e.r2);
                 cells
                     .iter()
                     .zip(q)
                     .zip(ok)
                     .map(|((c, q), ok)| {
                         let can_split = depth < max_depth && c.h >= 1 && c.len > 1;
-                        Decision {
-                            split: !ok && can_split,
-                            residual: !ok && !can_split,
-                            q,
-                        }
+                        Decision { split: !ok && can_split, residual: !ok && !can_split, q }
                     })
                     .collect()
             }
-            None => vec![
-                Decision {
-                    split: false,
-                    residual: false,
-                    q: [[0; 3]; 8]
-                };
-                cells.len()
-            ],
+            None => vec![Decision { split: false, residual: false, q: [[0; 3]; 8] }; cells.len()],
         };
         let mut next_order = Vec::new();
         let mut next_cells = Vec::new();
@@ -282,8 +238,7 @@ pub fn code_octree<B: BitIo>(
             }
             for k in 1..8 {
                 for a in 0..3 {
-                    let v = models.diff[a].code(io, d.q[k][a].wrapping_sub(d.q[0][a])) as i64
-                        + q[0][a] as i64;
+                    let v = models.diff[a].code(io, d.q[k][a].wrapping_sub(d.q[0][a])) as i64 + q[0][a] as i64;
                     if v.abs() > lim as i64 {
                         return Err(format!("corner vector {v} out of range"));
                     }
@@ -300,13 +255,9 @@ pub fn code_octree<B: BitIo>(
                 if residual {
                     for a in 0..3 {
                         let want = enc.as_ref().map_or(0, |e| {
-                            round_div(
-                                e.orig[vi as usize][a] as i64 - r[a] as i64,
-                                resid_step as i64,
-                            ) as i32
+                            round_div(e.orig[vi as usize][a] as i64 - r[a] as i64, resid_step as i64) as i32
                         });
-                        let x =
-                            models.resid[a].code(io, want) as i64 * resid_step as i64 + r[a] as i64;
+                        let x = models.resid[a].code(io, want) as i64 * resid_step as i64 + r[a] as i64;
                         if x.abs() > 1 << 29 {
                             return Err(format!("vertex {vi}: position out of range"));
                         }

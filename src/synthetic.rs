@@ -40,10 +40,5 @@ pub fn deforming_tube(vertices: usize, frames: usize) -> Animation {
             fr
         })
         .collect();
-    Animation {
-        triangles: tris,
-        frames: frames_v,
-        frame_rate: Some(30.0),
-        start_frame: None,
-    }
+    Animation { triangles: tris, frames: frames_v, frame_rate: Some(30.0), start_frame: None }
 }

@@ -13,12 +13,7 @@ fn hymesh() -> Command {
 
 fn run_ok(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{:?} failed: {}",
-        cmd,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{:?} failed: {}", cmd, String::from_utf8_lossy(&out.stderr));
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
@@ -31,39 +26,24 @@ fn bundled_sample_round_trip() {
     let dir = tempfile::tempdir().unwrap();
     let hym = dir.path().join("fox.hym");
     let sample = root().join("samples/fox-walk");
-    run_ok(
-        hymesh()
-            .args(["encode"])
-            .arg(&sample)
-            .arg("-o")
-            .arg(&hym)
-            .args(["--max-error-pct", "0.5", "--device", "cpu"]),
-    );
-    let v: serde_json::Value = serde_json::from_str(&run_ok(
-        hymesh()
-            .arg("verify")
-            .arg(&hym)
-            .arg("--original")
-            .arg(&sample)
-            .arg("--json"),
-    ))
-    .unwrap();
+    run_ok(hymesh().args(["encode"]).arg(&sample).arg("-o").arg(&hym).args([
+        "--max-error-pct",
+        "0.5",
+        "--device",
+        "cpu",
+    ]));
+    let v: serde_json::Value =
+        serde_json::from_str(&run_ok(hymesh().arg("verify").arg(&hym).arg("--original").arg(&sample).arg("--json")))
+            .unwrap();
     assert_eq!(v["ok"], true);
     assert!(v["max_error_over_bound"].as_f64().unwrap() <= 1.0);
-    let info: serde_json::Value =
-        serde_json::from_str(&run_ok(hymesh().arg("info").arg(&hym).arg("--json"))).unwrap();
+    let info: serde_json::Value = serde_json::from_str(&run_ok(hymesh().arg("info").arg(&hym).arg("--json"))).unwrap();
     assert_eq!(info["vertices"], 290);
     assert_eq!(info["frames"], 22);
     assert_eq!(info["frame_list"].as_array().unwrap().len(), 22);
     // Decode to an OBJ folder and to PC2; both read back to the same frames.
     let objdir = dir.path().join("out");
-    run_ok(
-        hymesh()
-            .arg("decode")
-            .arg(&hym)
-            .arg("-o")
-            .arg(format!("{}/", objdir.display())),
-    );
+    run_ok(hymesh().arg("decode").arg(&hym).arg("-o").arg(format!("{}/", objdir.display())));
     let pc2 = dir.path().join("out.pc2");
     run_ok(hymesh().arg("decode").arg(&hym).arg("-o").arg(&pc2));
     let a = hymesh::io::read_animation(&objdir, None).unwrap();
@@ -73,13 +53,7 @@ fn bundled_sample_round_trip() {
     assert_eq!(b.frames, c.frames);
     assert_eq!(a.triangles, c.triangles);
     // The decoded output verifies against the original too (as files).
-    run_ok(
-        hymesh()
-            .arg("verify")
-            .arg(&hym)
-            .arg("--original")
-            .arg(&sample),
-    );
+    run_ok(hymesh().arg("verify").arg(&hym).arg("--original").arg(&sample));
 }
 
 #[test]
@@ -90,8 +64,8 @@ fn pc2_input_modes_and_keyframes() {
     let pc2 = common::write_pc2(dir.path(), "twist", &anim);
     for mode in ["hybrid", "octree", "delta"] {
         let hym = dir.path().join(format!("{mode}.hym"));
-        let s: serde_json::Value = serde_json::from_str(&run_ok(
-            hymesh().arg("encode").arg(&pc2).arg("-o").arg(&hym).args([
+        let s: serde_json::Value =
+            serde_json::from_str(&run_ok(hymesh().arg("encode").arg(&pc2).arg("-o").arg(&hym).args([
                 "--max-error",
                 "0.002",
                 "--keyframe-interval",
@@ -101,9 +75,8 @@ fn pc2_input_modes_and_keyframes() {
                 "--json",
                 "--mode",
                 mode,
-            ]),
-        ))
-        .unwrap();
+            ])))
+            .unwrap();
         assert_eq!(s["key_frames"], 3);
         if mode == "octree" {
             assert_eq!(s["delta_frames"], 0);
@@ -122,28 +95,12 @@ fn verify_fails_when_the_bound_is_exceeded() {
     let anim = animate(&base, &tris, 4, Motion::Bend, 1.0, 0.0, 4);
     let pc2 = common::write_pc2(dir.path(), "a", &anim);
     let hym = dir.path().join("a.hym");
-    run_ok(hymesh().arg("encode").arg(&pc2).arg("-o").arg(&hym).args([
-        "--max-error",
-        "0.001",
-        "--device",
-        "cpu",
-    ]));
+    run_ok(hymesh().arg("encode").arg(&pc2).arg("-o").arg(&hym).args(["--max-error", "0.001", "--device", "cpu"]));
     let mut moved = anim.clone();
     moved.frames[2][7][0] += 0.01;
     let other = common::write_pc2(dir.path(), "b", &moved);
-    let out = hymesh()
-        .arg("verify")
-        .arg(&hym)
-        .arg("--original")
-        .arg(&other)
-        .output()
-        .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(1),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
-    );
+    let out = hymesh().arg("verify").arg(&hym).arg("--original").arg(&other).output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stdout));
     assert!(String::from_utf8_lossy(&out.stdout).contains("BOUND EXCEEDED"));
 }
 
@@ -157,58 +114,27 @@ fn err_of(cmd: &mut Command) -> String {
 fn clear_errors_for_bad_inputs() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.hym");
-    let e = err_of(
-        hymesh()
-            .args(["encode", "/nonexistent/a.pc2", "-o"])
-            .arg(&out)
-            .args(["--max-error", "1"]),
-    );
+    let e = err_of(hymesh().args(["encode", "/nonexistent/a.pc2", "-o"]).arg(&out).args(["--max-error", "1"]));
     assert!(e.contains("/nonexistent/a.pc2"), "{e}");
     // A folder whose third frame has another vertex count.
     let folder = dir.path().join("frames");
     std::fs::create_dir(&folder).unwrap();
     for i in 0..4 {
         let extra = if i == 2 { "v 9 9 9\n" } else { "" };
-        std::fs::write(
-            folder.join(format!("f_{i}.obj")),
-            format!("v 0 0 0\nv 1 0 0\nv 0 1 {i}\n{extra}f 1 2 3\n"),
-        )
-        .unwrap();
+        std::fs::write(folder.join(format!("f_{i}.obj")), format!("v 0 0 0\nv 1 0 0\nv 0 1 {i}\n{extra}f 1 2 3\n"))
+            .unwrap();
     }
-    let e = err_of(
-        hymesh()
-            .arg("encode")
-            .arg(&folder)
-            .arg("-o")
-            .arg(&out)
-            .args(["--max-error", "0.1"]),
-    );
+    let e = err_of(hymesh().arg("encode").arg(&folder).arg("-o").arg(&out).args(["--max-error", "0.1"]));
     assert!(e.contains("f_2.obj") && e.contains("4 vertices"), "{e}");
     // PC2 without its OBJ.
     let (base, tris) = grid(3, 3);
-    let pc2 = common::write_pc2(
-        dir.path(),
-        "lonely",
-        &animate(&base, &tris, 2, Motion::Rigid, 1.0, 0.0, 1),
-    );
+    let pc2 = common::write_pc2(dir.path(), "lonely", &animate(&base, &tris, 2, Motion::Rigid, 1.0, 0.0, 1));
     std::fs::remove_file(pc2.with_extension("obj")).unwrap();
-    let e = err_of(
-        hymesh()
-            .arg("encode")
-            .arg(&pc2)
-            .arg("-o")
-            .arg(&out)
-            .args(["--max-error", "0.1"]),
-    );
+    let e = err_of(hymesh().arg("encode").arg(&pc2).arg("-o").arg(&out).args(["--max-error", "0.1"]));
     assert!(e.contains("--mesh"), "{e}");
     // Non-positive threshold.
     let e = err_of(
-        hymesh()
-            .arg("encode")
-            .arg(root().join("samples/fox-walk"))
-            .arg("-o")
-            .arg(&out)
-            .args(["--max-error", "-1"]),
+        hymesh().arg("encode").arg(root().join("samples/fox-walk")).arg("-o").arg(&out).args(["--max-error", "-1"]),
     );
     assert!(e.contains("threshold"), "{e}");
     assert!(!out.exists(), "no output may be written on error");
@@ -237,42 +163,20 @@ fn shared_data_sets_meet_the_bound() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    for name in [
-        "chicken.pc2",
-        "dance.pc2",
-        "cesium-man.pc2",
-        "rigged-simple.pc2",
-        "fox-walk",
-    ] {
+    for name in ["chicken.pc2", "dance.pc2", "cesium-man.pc2", "rigged-simple.pc2", "fox-walk"] {
         let input = data.join(name);
-        let hym = dir.path().join(format!(
-            "{}.hym",
-            Path::new(name).file_stem().unwrap().to_string_lossy()
-        ));
-        run_ok(
-            hymesh()
-                .arg("encode")
-                .arg(&input)
-                .arg("-o")
-                .arg(&hym)
-                .args([
-                    "--max-error-pct",
-                    "1",
-                    "--device",
-                    "cpu",
-                    "--keyframe-interval",
-                    "50",
-                ]),
-        );
-        let v: serde_json::Value = serde_json::from_str(&run_ok(
-            hymesh()
-                .arg("verify")
-                .arg(&hym)
-                .arg("--original")
-                .arg(&input)
-                .arg("--json"),
-        ))
-        .unwrap();
+        let hym = dir.path().join(format!("{}.hym", Path::new(name).file_stem().unwrap().to_string_lossy()));
+        run_ok(hymesh().arg("encode").arg(&input).arg("-o").arg(&hym).args([
+            "--max-error-pct",
+            "1",
+            "--device",
+            "cpu",
+            "--keyframe-interval",
+            "50",
+        ]));
+        let v: serde_json::Value =
+            serde_json::from_str(&run_ok(hymesh().arg("verify").arg(&hym).arg("--original").arg(&input).arg("--json")))
+                .unwrap();
         assert_eq!(v["ok"], true, "{name}: {v}");
     }
 }

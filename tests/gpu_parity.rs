@@ -42,34 +42,19 @@ fn level(seed: u64, n: usize, ncells: usize) -> Level {
     for c in 0..ncells {
         let h = (c % 14) as u32 + 1;
         let size = 1i32 << h;
-        let origin = [
-            (rnd(&mut s) * 1e6) as i32,
-            (rnd(&mut s) * 1e6) as i32,
-            (rnd(&mut s) * 1e6) as i32,
-        ];
+        let origin = [(rnd(&mut s) * 1e6) as i32, (rnd(&mut s) * 1e6) as i32, (rnd(&mut s) * 1e6) as i32];
         let start = order.len() as u32;
-        let len = if c == ncells - 1 {
-            n - per * (ncells - 1)
-        } else {
-            per
-        };
+        let len = if c == ncells - 1 { n - per * (ncells - 1) } else { per };
         for _ in 0..len {
-            let p: [i32; 3] = std::array::from_fn(|a| {
-                origin[a] + ((rnd(&mut s) * 0.5 + 0.5) * (size - 1) as f32) as i32
-            });
+            let p: [i32; 3] =
+                std::array::from_fn(|a| origin[a] + ((rnd(&mut s) * 0.5 + 0.5) * (size - 1) as f32) as i32);
             let big = if rnd(&mut s) > 0.97 { 100000.0 } else { 10.0 };
             let o: [i32; 3] = std::array::from_fn(|a| p[a] + (rnd(&mut s) * big) as i32);
             order.push(prev.len() as u32);
             prev.push(p);
             orig.push(o);
         }
-        cells.push(CellGeom {
-            origin,
-            h,
-            start,
-            len: len as u32,
-            _pad: [0; 2],
-        });
+        cells.push(CellGeom { origin, h, start, len: len as u32, _pad: [0; 2] });
     }
     // Shuffle vertex ids so `order` is a real indirection.
     let perm: Vec<usize> = {
@@ -129,10 +114,7 @@ fn octree_check_matches_cpu() {
             assert_eq!(ok, gok[i], "cell {i}");
         }
         assert_eq!(gp, cp);
-        assert!(
-            gok.iter().any(|&x| x) || n < 100,
-            "test should include passing cells"
-        );
+        assert!(gok.iter().any(|&x| x) || n < 100, "test should include passing cells");
         assert!(gok.iter().any(|&x| !x), "test should include failing cells");
     }
 }
@@ -155,11 +137,7 @@ fn delta_check_matches_cpu() {
         };
         k.upload_frame(&prev, &orig);
         for r2 in [0u32, 3, 300, 961, 100000] {
-            assert_eq!(
-                k.delta_check(min, range, r2),
-                delta_check(&prev, &orig, min, range, r2),
-                "seed {seed} r2 {r2}"
-            );
+            assert_eq!(k.delta_check(min, range, r2), delta_check(&prev, &orig, min, range, r2), "seed {seed} r2 {r2}");
         }
     }
 }
@@ -187,10 +165,7 @@ fn gpu_and_cpu_encode_identical_files() {
         let g = enc(Device::Gpu);
         let c = enc(Device::Cpu);
         assert!(g.stats.device.starts_with("gpu"), "{}", g.stats.device);
-        assert!(
-            g.bytes == c.bytes,
-            "{m:?} {pct}% {mode:?}: GPU file differs from CPU file"
-        );
+        assert!(g.bytes == c.bytes, "{m:?} {pct}% {mode:?}: GPU file differs from CPU file");
         let out = hymesh::Decoder::new(g.bytes).unwrap().decode_all().unwrap();
         let (e, _, _) = common::max_error(&anim, &out.frames);
         assert!(e <= g.stats.max_error);

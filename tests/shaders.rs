@@ -2,26 +2,18 @@
 #![cfg(feature = "gpu")]
 
 use hymesh::internals::{
-    kernel_source, CheckParams, Chunk, DeltaParams, DELTA_CHECK_WGSL, FIT_ACCUMULATE_WGSL,
-    OCTREE_CHECK_WGSL,
+    kernel_source, CheckParams, Chunk, DeltaParams, DELTA_CHECK_WGSL, FIT_ACCUMULATE_WGSL, OCTREE_CHECK_WGSL,
 };
 use hymesh::kernels::CellGeom;
 
 fn validate(name: &str, src: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     let full = kernel_source(src);
-    let module = naga::front::wgsl::parse_str(&full)
-        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&full)));
-    let info = naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::empty(),
-    )
-    .validate(&module)
-    .unwrap_or_else(|e| panic!("{name}: {e:?}"));
+    let module = naga::front::wgsl::parse_str(&full).unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&full)));
+    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name}: {e:?}"));
     assert!(
-        module
-            .entry_points
-            .iter()
-            .any(|e| e.name == "main" && e.stage == naga::ShaderStage::Compute),
+        module.entry_points.iter().any(|e| e.name == "main" && e.stage == naga::ShaderStage::Compute),
         "{name}: no compute entry point `main`"
     );
     (module, info)
@@ -36,13 +28,9 @@ fn layout(module: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
         .unwrap_or_else(|| panic!("no struct {name}"))
         .1;
     match &ty.inner {
-        naga::TypeInner::Struct { members, span } => (
-            *span,
-            members
-                .iter()
-                .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
-                .collect(),
-        ),
+        naga::TypeInner::Struct { members, span } => {
+            (*span, members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect())
+        }
         _ => panic!("{name} is not a struct"),
     }
 }
@@ -58,9 +46,8 @@ fn every_kernel_validates() {
             continue;
         }
         // Each kernel has a CPU twin of the same name.
-        let twin = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("src/kernels")
-            .join(name.replace(".wgsl", ".rs"));
+        let twin =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/kernels").join(name.replace(".wgsl", ".rs"));
         assert!(twin.exists(), "{name} has no CPU twin {}", twin.display());
         validate(&name, &std::fs::read_to_string(&p).unwrap());
         seen += 1;
@@ -87,26 +74,14 @@ fn struct_layouts_match_rust() {
     }
     let (size, members) = layout(&m, "Chunk");
     assert_eq!(size as usize, std::mem::size_of::<Chunk>());
-    assert_eq!(
-        members[1],
-        (
-            "start".to_string(),
-            std::mem::offset_of!(Chunk, start) as u32
-        )
-    );
-    assert_eq!(
-        members[2],
-        ("len".to_string(), std::mem::offset_of!(Chunk, len) as u32)
-    );
+    assert_eq!(members[1], ("start".to_string(), std::mem::offset_of!(Chunk, start) as u32));
+    assert_eq!(members[2], ("len".to_string(), std::mem::offset_of!(Chunk, len) as u32));
 
     let (m, _) = validate("octree_check", OCTREE_CHECK_WGSL);
     let (size, members) = layout(&m, "Params");
     assert_eq!(size as usize, std::mem::size_of::<CheckParams>());
     assert_eq!(members[0].1 as usize, std::mem::offset_of!(CheckParams, r2));
-    assert_eq!(
-        members[1].1 as usize,
-        std::mem::offset_of!(CheckParams, slots)
-    );
+    assert_eq!(members[1].1 as usize, std::mem::offset_of!(CheckParams, slots));
 
     let (m, _) = validate("delta_check", DELTA_CHECK_WGSL);
     let (size, members) = layout(&m, "Params");
@@ -117,10 +92,6 @@ fn struct_layouts_match_rust() {
         ("r2", std::mem::offset_of!(DeltaParams, r2)),
         ("n", std::mem::offset_of!(DeltaParams, n)),
     ] {
-        assert_eq!(
-            members.iter().find(|(n, _)| n == name).unwrap().1 as usize,
-            off,
-            "Params.{name}"
-        );
+        assert_eq!(members.iter().find(|(n, _)| n == name).unwrap().1 as usize, off, "Params.{name}");
     }
 }

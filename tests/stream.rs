@@ -50,11 +50,7 @@ fn every_single_bit_flip_is_detected() {
         let mut b = bytes.clone();
         b[i / 8] ^= 1 << (i % 8);
         let r = Decoder::new(b).and_then(|mut d| d.decode_all());
-        assert!(
-            r.is_err(),
-            "flip of bit {i} (byte {}) went unnoticed",
-            i / 8
-        );
+        assert!(r.is_err(), "flip of bit {i} (byte {}) went unnoticed", i / 8);
     }
 }
 
@@ -65,16 +61,9 @@ fn errors_say_where() {
     let f3 = dec.frames()[3];
     let mut b = bytes.clone();
     b[f3.offset as usize] ^= 0x10;
-    let e = Decoder::new(b)
-        .unwrap()
-        .decode_all()
-        .unwrap_err()
-        .to_string();
+    let e = Decoder::new(b).unwrap().decode_all().unwrap_err().to_string();
     assert!(e.contains("frame 3") && e.contains("checksum"), "{e}");
-    let e = Decoder::new(b"not a mesh at all".to_vec())
-        .err()
-        .unwrap()
-        .to_string();
+    let e = Decoder::new(b"not a mesh at all".to_vec()).err().unwrap().to_string();
     assert!(e.contains("bad magic"), "{e}");
 }
 
@@ -82,13 +71,7 @@ fn errors_say_where() {
 fn absurd_header_counts_fail_fast() {
     let (_, bytes) = sample(0);
     // vertex count lives right after magic (8), version (2) and header length (2).
-    for (field, value) in [
-        (12usize, u32::MAX),
-        (12, 1 << 26),
-        (16, u32::MAX),
-        (16, 1 << 24),
-        (20, u32::MAX),
-    ] {
+    for (field, value) in [(12usize, u32::MAX), (12, 1 << 26), (16, u32::MAX), (16, 1 << 24), (20, u32::MAX)] {
         let mut b = bytes.clone();
         b[field..field + 4].copy_from_slice(&value.to_le_bytes());
         // Fix the header checksum so the counts themselves are what is judged.
@@ -106,10 +89,7 @@ fn absurd_header_counts_fail_fast() {
 fn modes_are_recorded() {
     let (base, tris) = grid(10, 10);
     let anim = animate(&base, &tris, 6, Motion::Twist, 1.0, 0.0, 9);
-    for (mode, kind) in [
-        (Mode::Octree, FrameKind::Octree),
-        (Mode::Delta, FrameKind::Delta),
-    ] {
+    for (mode, kind) in [(Mode::Octree, FrameKind::Octree), (Mode::Delta, FrameKind::Delta)] {
         let mut o = EncodeOptions::new(Threshold::Percent(1.0));
         o.mode = mode;
         o.device = Device::Cpu;

@@ -63,11 +63,7 @@ impl Grid {
         if span_steps > (1 << 30) {
             return None;
         }
-        Some(Grid {
-            origin: lo,
-            step,
-            span_steps,
-        })
+        Some(Grid { origin: lo, step, span_steps })
     }
 
     /// The grid cell of `p` (nearest grid point).
@@ -157,8 +153,7 @@ pub fn encode_triangles(triangles: &[[u32; 3]], vertex_count: usize) -> Vec<u8> 
 /// Decodes [`encode_triangles`].
 pub fn decode_triangles(bytes: &[u8], triangle_count: usize) -> Result<Vec<[u32; 3]>, String> {
     let idx = zstd::stream::decode_all(bytes).map_err(|e| e.to_string())?;
-    let flat: Vec<u32> =
-        meshopt::decode_index_buffer(&idx, triangle_count * 3).map_err(|e| e.to_string())?;
+    let flat: Vec<u32> = meshopt::decode_index_buffer(&idx, triangle_count * 3).map_err(|e| e.to_string())?;
     Ok(flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
 
@@ -173,12 +168,7 @@ pub fn same_triangles(a: &[[u32; 3]], b: &[[u32; 3]]) -> bool {
 }
 
 /// Encodes `frames` on `grid` with `codec`, triangle list and header included.
-pub fn grid_encode(
-    codec: GridCodec,
-    grid: &Grid,
-    triangles: &[[u32; 3]],
-    frames: &[Vec<[f32; 3]>],
-) -> Vec<u8> {
+pub fn grid_encode(codec: GridCodec, grid: &Grid, triangles: &[[u32; 3]], frames: &[Vec<[f32; 3]>]) -> Vec<u8> {
     let v = frames.first().map_or(0, Vec::len);
     let tri = encode_triangles(triangles, v);
     let mut prev = vec![[0i32; 3]; v];
@@ -199,8 +189,8 @@ pub fn grid_encode(
                 }
             }
             GridCodec::Meshopt => {
-                let blob = meshopt::encode_vertex_buffer_level(&delta, MESHOPT_LEVEL, Some(1))
-                    .expect("meshopt vertex encode");
+                let blob =
+                    meshopt::encode_vertex_buffer_level(&delta, MESHOPT_LEVEL, Some(1)).expect("meshopt vertex encode");
                 put_varint(&mut payload, blob.len() as u32);
                 payload.extend_from_slice(&blob);
             }
@@ -209,12 +199,7 @@ pub fn grid_encode(
     }
     let z = zstd::bulk::compress(&payload, ZSTD_LEVEL).expect("zstd");
     let mut out = Vec::with_capacity(48 + tri.len() + z.len());
-    for n in [
-        v as u32,
-        frames.len() as u32,
-        triangles.len() as u32,
-        tri.len() as u32,
-    ] {
+    for n in [v as u32, frames.len() as u32, triangles.len() as u32, tri.len() as u32] {
         out.extend_from_slice(&n.to_le_bytes());
     }
     for x in grid.origin.iter().chain([&grid.step]) {
@@ -239,17 +224,9 @@ pub fn grid_decode(codec: GridCodec, bytes: &[u8]) -> Result<GridDecoded, String
     let fc = u32_at(bytes, &mut pos)? as usize;
     let tc = u32_at(bytes, &mut pos)? as usize;
     let tl = u32_at(bytes, &mut pos)? as usize;
-    let origin = [
-        f64_at(bytes, &mut pos)?,
-        f64_at(bytes, &mut pos)?,
-        f64_at(bytes, &mut pos)?,
-    ];
+    let origin = [f64_at(bytes, &mut pos)?, f64_at(bytes, &mut pos)?, f64_at(bytes, &mut pos)?];
     let step = f64_at(bytes, &mut pos)?;
-    let grid = Grid {
-        origin,
-        step,
-        span_steps: 0,
-    };
+    let grid = Grid { origin, step, span_steps: 0 };
     let triangles = decode_triangles(take(bytes, &mut pos, tl)?, tc)?;
     let payload = zstd::stream::decode_all(&bytes[pos..]).map_err(|e| e.to_string())?;
     let mut p = 0;
@@ -267,8 +244,7 @@ pub fn grid_decode(codec: GridCodec, bytes: &[u8]) -> Result<GridDecoded, String
             GridCodec::Meshopt => {
                 let n = get_varint(&payload, &mut p)? as usize;
                 let blob = take(&payload, &mut p, n)?;
-                let d: Vec<[i32; 3]> =
-                    meshopt::decode_vertex_buffer(blob, v).map_err(|e| e.to_string())?;
+                let d: Vec<[i32; 3]> = meshopt::decode_vertex_buffer(blob, v).map_err(|e| e.to_string())?;
                 for (qi, di) in q.iter_mut().zip(&d) {
                     *qi = [0, 1, 2].map(|a| qi[a].wrapping_add(di[a]));
                 }
@@ -309,11 +285,7 @@ impl DracoGrid {
     pub fn new(origin: [f64; 3], range: f64, bits: u32) -> DracoGrid {
         let max_q = ((1u64 << bits) - 1) as f32;
         let range = range as f32;
-        DracoGrid {
-            origin: origin.map(|o| o as f32),
-            inv_delta: max_q / range,
-            delta: range / max_q,
-        }
+        DracoGrid { origin: origin.map(|o| o as f32), inv_delta: max_q / range, delta: range / max_q }
     }
 }
 
@@ -322,8 +294,7 @@ impl Cells for DracoGrid {
         [0, 1, 2].map(|a| ((p[a] - self.origin[a]) * self.inv_delta + 0.5).floor() as i64)
     }
     fn dec_key(&self, p: [f32; 3]) -> [i64; 3] {
-        [0, 1, 2]
-            .map(|a| ((p[a] as f64 - self.origin[a] as f64) / self.delta as f64).round() as i64)
+        [0, 1, 2].map(|a| ((p[a] as f64 - self.origin[a] as f64) / self.delta as f64).round() as i64)
     }
 }
 
@@ -354,21 +325,13 @@ pub fn match_decoded(
         })
         .collect();
     if uniq_pos.len() != dec.len() {
-        return Err(format!(
-            "decoder returned {} points for {} distinct positions",
-            dec.len(),
-            uniq_pos.len()
-        ));
+        return Err(format!("decoder returned {} points for {} distinct positions", dec.len(), uniq_pos.len()));
     }
     let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::with_capacity(dec.len());
     for (i, d) in dec.iter().enumerate() {
         cells.entry(grid.dec_key(*d)).or_default().push(i);
     }
-    let dist2 = |a: [f32; 3], b: [f32; 3]| {
-        (0..3)
-            .map(|k| (a[k] as f64 - b[k] as f64).powi(2))
-            .sum::<f64>()
-    };
+    let dist2 = |a: [f32; 3], b: [f32; 3]| (0..3).map(|k| (a[k] as f64 - b[k] as f64).powi(2)).sum::<f64>();
     // Candidates of every position, nearest first.
     let all: Vec<Vec<(f64, usize)>> = uniq_pos
         .iter()
@@ -389,10 +352,8 @@ pub fn match_decoded(
         })
         .collect();
     for lim in [limit * limit, f64::INFINITY] {
-        let cand: Vec<Vec<usize>> = all
-            .iter()
-            .map(|c| c.iter().filter(|x| x.0 <= lim).map(|x| x.1).collect())
-            .collect();
+        let cand: Vec<Vec<usize>> =
+            all.iter().map(|c| c.iter().filter(|x| x.0 <= lim).map(|x| x.1).collect()).collect();
         if let Some(assign) = perfect_matching(&cand, dec.len()) {
             return Ok(vert_uniq.iter().map(|&u| dec[assign[u]]).collect());
         }
@@ -493,11 +454,7 @@ mod tests {
                 (0..n * n)
                     .map(|i| {
                         let (x, y) = ((i % n) as f32 / n as f32, (i / n) as f32 / n as f32);
-                        [
-                            100.0 + x + 0.3 * t,
-                            -50.0 + y,
-                            7.0 + 0.2 * (6.0 * x + t).sin() * (4.0 * y - t).cos(),
-                        ]
+                        [100.0 + x + 0.3 * t, -50.0 + y, 7.0 + 0.2 * (6.0 * x + t).sin() * (4.0 * y - t).cos()]
                     })
                     .collect()
             })
@@ -514,36 +471,21 @@ mod tests {
             for codec in [GridCodec::Zstd, GridCodec::Meshopt] {
                 let bytes = grid_encode(codec, &grid, &tris, &frames);
                 let dec = grid_decode(codec, &bytes).unwrap();
-                assert!(
-                    same_triangles(&tris, &dec.triangles),
-                    "{codec:?}: triangles differ"
-                );
+                assert!(same_triangles(&tris, &dec.triangles), "{codec:?}: triangles differ");
                 assert_eq!(dec.frames.len(), frames.len());
                 let mut max = 0f64;
                 for (fo, fd) in frames.iter().zip(&dec.frames) {
                     for (o, d) in fo.iter().zip(fd) {
-                        let e = (0..3)
-                            .map(|a| (o[a] as f64 - d[a] as f64).powi(2))
-                            .sum::<f64>()
-                            .sqrt();
+                        let e = (0..3).map(|a| (o[a] as f64 - d[a] as f64).powi(2)).sum::<f64>().sqrt();
                         max = max.max(e);
                     }
                 }
                 assert!(max <= t, "{codec:?} at T={t}: max error {max}");
-                assert!(
-                    max > 0.2 * t,
-                    "{codec:?} at T={t}: suspiciously exact ({max})"
-                );
-                assert!(
-                    bytes.len() < frames.len() * frames[0].len() * 12,
-                    "{codec:?} did not compress"
-                );
+                assert!(max > 0.25 * grid.step, "{codec:?} at T={t}: suspiciously exact ({max})");
+                assert!(bytes.len() < frames.len() * frames[0].len() * 12, "{codec:?} did not compress");
             }
             // Draco-style output (reordered, duplicates merged) goes back into the original order.
-            let q: Vec<[f32; 3]> = frames[3]
-                .iter()
-                .map(|&p| grid.dequantize(grid.quantize(p)))
-                .collect();
+            let q: Vec<[f32; 3]> = frames[3].iter().map(|&p| grid.dequantize(grid.quantize(p))).collect();
             let mut dec = q.clone();
             dec.reverse();
             let back = match_decoded(&grid, &frames[3], &dec, t).unwrap();

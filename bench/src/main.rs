@@ -10,12 +10,9 @@ use std::process::Command;
 use std::time::Instant;
 
 use clap::{Parser, ValueEnum};
-use hymesh::{
-    io, metrics, Animation, Decoder, Device, EncodeOptions, Encoder, FrameKind, Mode, Threshold,
-};
+use hymesh::{io, metrics, Animation, Decoder, Device, EncodeOptions, Encoder, FrameKind, Mode, Threshold};
 use hymesh_bench::{
-    grid_decode, grid_encode, match_decoded, memcpy_bandwidth, same_triangles, DracoGrid, Grid,
-    GridCodec,
+    grid_decode, grid_encode, match_decoded, memcpy_bandwidth, same_triangles, DracoGrid, Grid, GridCodec,
 };
 use serde::Serialize;
 
@@ -27,10 +24,7 @@ enum DeviceArg {
 }
 
 #[derive(Parser)]
-#[command(
-    name = "hymesh-bench",
-    about = "hymesh and its peers at the same guaranteed max error"
-)]
+#[command(name = "hymesh-bench", about = "hymesh and its peers at the same guaranteed max error")]
 struct Cli {
     /// Extra sequences: NAME.pc2 (NAME.obj beside it), a folder of OBJ frames, or an .obj.
     paths: Vec<PathBuf>,
@@ -162,11 +156,7 @@ pub fn framewise_threshold(name: &str) -> f64 {
 pub const PRODUCTION: [f64; 5] = [0.05, 0.1, 0.25, 0.5, 1.0];
 
 fn thresholds(name: &str, quick: bool) -> Vec<f64> {
-    let mut t: Vec<f64> = if quick {
-        vec![0.1, 1.0, framewise_threshold(name)]
-    } else {
-        PRODUCTION.to_vec()
-    };
+    let mut t: Vec<f64> = if quick { vec![0.1, 1.0, framewise_threshold(name)] } else { PRODUCTION.to_vec() };
     if !quick {
         t.extend_from_slice(paper_thresholds(name));
     }
@@ -185,9 +175,7 @@ fn discover(data: &Path) -> Result<Vec<PathBuf>, String> {
             if io::obj_folder_files(&p).is_ok() {
                 out.push(p);
             }
-        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("pc2"))
-            && p.with_extension("obj").exists()
-        {
+        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("pc2")) && p.with_extension("obj").exists() {
             out.push(p);
         }
     }
@@ -195,19 +183,13 @@ fn discover(data: &Path) -> Result<Vec<PathBuf>, String> {
 }
 
 fn seq_name(p: &Path) -> String {
-    let s = p
-        .file_stem()
-        .or_else(|| p.file_name())
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let s = p.file_stem().or_else(|| p.file_name()).map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     s.trim_end_matches('/').to_string()
 }
 
 fn shell(cmd: &str, args: &[&str]) -> Option<String> {
     let o = Command::new(cmd).args(args).output().ok()?;
-    o.status
-        .success()
-        .then(|| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    o.status.success().then(|| String::from_utf8_lossy(&o.stdout).trim().to_string())
 }
 
 fn machine() -> String {
@@ -223,27 +205,18 @@ fn machine() -> String {
     let mem = std::fs::read_to_string("/proc/meminfo")
         .ok()
         .and_then(|s| {
-            s.lines().find(|l| l.starts_with("MemTotal")).map(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .unwrap_or("0")
-                    .parse::<f64>()
-                    .unwrap_or(0.0)
-            })
+            s.lines()
+                .find(|l| l.starts_with("MemTotal"))
+                .map(|l| l.split_whitespace().nth(1).unwrap_or("0").parse::<f64>().unwrap_or(0.0))
         })
         .map(|kb| format!("{:.0} GiB", kb / 1048576.0))
         .unwrap_or_default();
-    format!(
-        "{cpu}, nproc {nproc}, {mem} RAM, {} {}",
-        std::env::consts::OS,
-        std::env::consts::ARCH
-    )
+    format!("{cpu}, nproc {nproc}, {mem} RAM, {} {}", std::env::consts::OS, std::env::consts::ARCH)
 }
 
 fn commit() -> String {
     let h = shell("git", &["rev-parse", "--short", "HEAD"]).unwrap_or_else(|| "unknown".into());
-    let dirty = shell("git", &["status", "--porcelain", "--untracked-files=no"])
-        .is_some_and(|s| !s.is_empty());
+    let dirty = shell("git", &["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
     if dirty {
         format!("{h} (with uncommitted changes in the working tree)")
     } else {
@@ -260,30 +233,15 @@ struct Measure {
     violation: bool,
 }
 
-fn make_row(
-    seq: &str,
-    system: &str,
-    is_hymesh: bool,
-    anim: &Animation,
-    pct: f64,
-    t: f64,
-    m: &Measure,
-) -> Row {
+fn make_row(seq: &str, system: &str, is_hymesh: bool, anim: &Animation, pct: f64, t: f64, m: &Measure) -> Row {
     let vf = (anim.vertex_count() * anim.frame_count()) as f64;
     let e = metrics::compare(anim, &m.decoded);
     let exceeds = e.max_error > t || !e.max_error.is_finite();
     let mut note = m.note.clone();
     if exceeds {
         let (f, v) = e.max_at;
-        let msg = format!(
-            "max error {:.6e} > T {:.6e} at frame {f}, vertex {v}",
-            e.max_error, t
-        );
-        note = if note.is_empty() {
-            msg
-        } else {
-            format!("{note}; {msg}")
-        };
+        let msg = format!("max error {:.6e} > T {:.6e} at frame {f}, vertex {v}", e.max_error, t);
+        note = if note.is_empty() { msg } else { format!("{note}; {msg}") };
     }
     Row {
         sequence: seq.into(),
@@ -309,12 +267,7 @@ fn make_row(
     }
 }
 
-fn run_hymesh(
-    anim: &Animation,
-    pct: f64,
-    mode: Mode,
-    device: Device,
-) -> Result<(Measure, hymesh::Encoded), String> {
+fn run_hymesh(anim: &Animation, pct: f64, mode: Mode, device: Device) -> Result<(Measure, hymesh::Encoded), String> {
     let mut opts = EncodeOptions::new(Threshold::Percent(pct));
     opts.mode = mode;
     opts.device = device;
@@ -322,26 +275,14 @@ fn run_hymesh(
     let enc = Encoder::new(opts).encode(anim).map_err(|e| e.to_string())?;
     let encode_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let decoded = Decoder::new(enc.bytes.clone())
-        .and_then(|mut d| d.decode_all())
-        .map_err(|e| e.to_string())?;
+    let decoded = Decoder::new(enc.bytes.clone()).and_then(|mut d| d.decode_all()).map_err(|e| e.to_string())?;
     let decode_s = t1.elapsed().as_secs_f64();
     let mut note = format!("device {}", enc.stats.device);
     let violation = decoded.triangles != anim.triangles;
     if violation {
         note.push_str("; decoded triangle list differs");
     }
-    Ok((
-        Measure {
-            bytes: enc.bytes.len(),
-            encode_s,
-            decode_s,
-            decoded,
-            note,
-            violation,
-        },
-        enc,
-    ))
+    Ok((Measure { bytes: enc.bytes.len(), encode_s, decode_s, decoded, note, violation }, enc))
 }
 
 fn run_grid(anim: &Animation, grid: &Grid, codec: GridCodec) -> Result<Measure, String> {
@@ -352,37 +293,15 @@ fn run_grid(anim: &Animation, grid: &Grid, codec: GridCodec) -> Result<Measure, 
     let dec = grid_decode(codec, &bytes)?;
     let decode_s = t1.elapsed().as_secs_f64();
     let violation = !same_triangles(&anim.triangles, &dec.triangles);
-    let note = if violation {
-        "decoded triangle list differs".into()
-    } else {
-        String::new()
-    };
-    let decoded = Animation {
-        triangles: dec.triangles,
-        frames: dec.frames,
-        frame_rate: None,
-        start_frame: None,
-    };
-    Ok(Measure {
-        bytes: bytes.len(),
-        encode_s,
-        decode_s,
-        decoded,
-        note,
-        violation,
-    })
+    let note = if violation { "decoded triangle list differs".into() } else { String::new() };
+    let decoded = Animation { triangles: dec.triangles, frames: dec.frames, frame_rate: None, start_frame: None };
+    Ok(Measure { bytes: bytes.len(), encode_s, decode_s, decoded, note, violation })
 }
 
 fn write_raw(path: &Path, anim: &Animation) -> std::io::Result<()> {
-    let mut b = Vec::with_capacity(
-        16 + anim.vertex_count() * anim.frame_count() * 12 + anim.triangles.len() * 12,
-    );
+    let mut b = Vec::with_capacity(16 + anim.vertex_count() * anim.frame_count() * 12 + anim.triangles.len() * 12);
     b.extend_from_slice(b"HYMB");
-    for n in [
-        anim.vertex_count(),
-        anim.frame_count(),
-        anim.triangles.len(),
-    ] {
+    for n in [anim.vertex_count(), anim.frame_count(), anim.triangles.len()] {
         b.extend_from_slice(&(n as u32).to_le_bytes());
     }
     for f in &anim.frames {
@@ -425,9 +344,7 @@ fn run_draco(
 ) -> Result<(Measure, Measure, String), String> {
     let bits = (64 - grid.span_steps.saturating_sub(1).leading_zeros()).max(1);
     if bits > 30 {
-        return Err(format!(
-            "the grid needs {bits} bits per axis; Draco allows 30"
-        ));
+        return Err(format!("the grid needs {bits} bits per axis; Draco allows 30"));
     }
     let range = grid.step * ((1u64 << bits) - 1) as f64;
     let dgrid = DracoGrid::new(grid.origin, range, bits);
@@ -450,9 +367,8 @@ fn run_draco(
     if !st.success() {
         return Err(format!("{} {} failed ({st})", cli.python, script.display()));
     }
-    let out: DracoOut =
-        serde_json::from_str(&std::fs::read_to_string(&out_json).map_err(|e| e.to_string())?)
-            .map_err(|e| e.to_string())?;
+    let out: DracoOut = serde_json::from_str(&std::fs::read_to_string(&out_json).map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())?;
     let bin = std::fs::read(&out_bin).map_err(|e| e.to_string())?;
     let mut pos = 0usize;
     let mut rd = |n: usize| -> Result<&[u8], String> {
@@ -493,23 +409,14 @@ fn run_draco(
     let violation = !problems.is_empty();
     let mut note = format!("{bits} quantization bits");
     if violation {
-        note = format!(
-            "{note}; {} frames not matched: {}",
-            problems.len(),
-            problems[0]
-        );
+        note = format!("{note}; {} frames not matched: {}", problems.len(), problems[0]);
     }
     if face_frames > 0 {
         note = format!(
             "{note}; in {face_frames} frames Draco dropped up to {faces_lost} triangles (degenerate there: vertices with identical positions merged)"
         );
     }
-    let decoded = Animation {
-        triangles: anim.triangles.clone(),
-        frames,
-        frame_rate: None,
-        start_frame: None,
-    };
+    let decoded = Animation { triangles: anim.triangles.clone(), frames, frame_rate: None, start_frame: None };
     let a = Measure {
         bytes: every,
         encode_s: enc_s,
@@ -518,14 +425,7 @@ fn run_draco(
         note: note.clone(),
         violation,
     };
-    let b = Measure {
-        bytes: once,
-        encode_s: enc_s,
-        decode_s: dec_s,
-        decoded,
-        note,
-        violation,
-    };
+    let b = Measure { bytes: once, encode_s: enc_s, decode_s: dec_s, decoded, note, violation };
     Ok((a, b, out.dracopy))
 }
 
@@ -550,11 +450,7 @@ fn real_main() -> Result<(), String> {
         DeviceArg::Gpu => Device::Gpu,
         DeviceArg::Auto => Device::Auto,
     };
-    let mut inputs = if cli.no_data {
-        Vec::new()
-    } else {
-        discover(&cli.data)?
-    };
+    let mut inputs = if cli.no_data { Vec::new() } else { discover(&cli.data)? };
     inputs.extend(cli.paths.iter().cloned());
     if inputs.is_empty() {
         return Err("no sequences (none in --data, none given)".into());
@@ -589,43 +485,24 @@ fn real_main() -> Result<(), String> {
             write_raw(&raw, &anim).map_err(|e| format!("{}: {e}", raw.display()))?;
         }
         for pct in thresholds(&name, cli.quick) {
-            let t = Threshold::Percent(pct)
-                .resolve(&anim)
-                .map_err(|e| e.to_string())?;
+            let t = Threshold::Percent(pct).resolve(&anim).map_err(|e| e.to_string())?;
             for mode in [Mode::Hybrid, Mode::Octree, Mode::Delta] {
                 let (m, enc) = run_hymesh(&anim, pct, mode, device)?;
-                let mut row = make_row(
-                    &name,
-                    &format!("hymesh {}", mode.name()),
-                    true,
-                    &anim,
-                    pct,
-                    t,
-                    &m,
-                );
+                let mut row = make_row(&name, &format!("hymesh {}", mode.name()), true, &anim, pct, t, &m);
                 if (enc.stats.max_error - t).abs() > 1e-12 * t {
-                    row.note.push_str(&format!(
-                        "; encoder resolved T to {:.6e}",
-                        enc.stats.max_error
-                    ));
+                    row.note.push_str(&format!("; encoder resolved T to {:.6e}", enc.stats.max_error));
                 }
                 if mode == Mode::Hybrid {
-                    let inter: Vec<_> = enc
-                        .stats
-                        .frames
-                        .iter()
-                        .filter(|f| f.kind != Some(FrameKind::Key))
-                        .collect();
+                    let inter: Vec<_> = enc.stats.frames.iter().filter(|f| f.kind != Some(FrameKind::Key)).collect();
                     let n = inter.len().max(1) as f64;
-                    row.delta_frames = Some(
+                    row.delta_frames =
+                        Some(inter.iter().filter(|f| f.kind == Some(FrameKind::Delta)).count() as f64 / n);
+                    row.delta_better = Some(
                         inter
                             .iter()
-                            .filter(|f| f.kind == Some(FrameKind::Delta))
+                            .filter(|f| matches!((f.delta_bytes, f.octree_bytes), (Some(d), Some(o)) if d < o))
                             .count() as f64
                             / n,
-                    );
-                    row.delta_better = Some(
-                        inter.iter().filter(|f| matches!((f.delta_bytes, f.octree_bytes), (Some(d), Some(o)) if d < o)).count() as f64 / n,
                     );
                     series.push(FrameSeries {
                         sequence: name.clone(),
@@ -635,11 +512,7 @@ fn real_main() -> Result<(), String> {
                             .stats
                             .frames
                             .iter()
-                            .map(|f| {
-                                f.kind
-                                    .map(|k| format!("{k:?}").to_lowercase())
-                                    .unwrap_or_default()
-                            })
+                            .map(|f| f.kind.map(|k| format!("{k:?}").to_lowercase()).unwrap_or_default())
                             .collect(),
                         bytes: enc.stats.frames.iter().map(|f| f.bytes).collect(),
                         octree_bytes: enc.stats.frames.iter().map(|f| f.octree_bytes).collect(),
@@ -668,24 +541,8 @@ fn real_main() -> Result<(), String> {
             if !cli.no_draco {
                 let (every, once, ver) = run_draco(&cli, &raw, &anim, &grid, t)?;
                 dracopy = Some(ver);
-                peer_rows.push(make_row(
-                    &name,
-                    "Draco (connectivity every frame)",
-                    false,
-                    &anim,
-                    pct,
-                    t,
-                    &every,
-                ));
-                peer_rows.push(make_row(
-                    &name,
-                    "Draco (connectivity once)",
-                    false,
-                    &anim,
-                    pct,
-                    t,
-                    &once,
-                ));
+                peer_rows.push(make_row(&name, "Draco (connectivity every frame)", false, &anim, pct, t, &every));
+                peer_rows.push(make_row(&name, "Draco (connectivity once)", false, &anim, pct, t, &once));
             }
             for row in peer_rows {
                 eprintln!(
@@ -704,10 +561,7 @@ fn real_main() -> Result<(), String> {
         let _ = std::fs::remove_file(&raw);
     }
     let meta = Meta {
-        command: cli
-            .command_line
-            .clone()
-            .unwrap_or_else(|| std::env::args().collect::<Vec<_>>().join(" ")),
+        command: cli.command_line.clone().unwrap_or_else(|| std::env::args().collect::<Vec<_>>().join(" ")),
         commit: commit(),
         machine: machine(),
         cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -719,20 +573,11 @@ fn real_main() -> Result<(), String> {
         started,
         wall_s: wall.elapsed().as_secs_f64(),
     };
-    let res = Results {
-        meta,
-        sequences: seqs,
-        rows,
-        frame_series: series,
-    };
+    let res = Results { meta, sequences: seqs, rows, frame_series: series };
     let json = cli.work.join("results.json");
-    std::fs::write(
-        &json,
-        serde_json::to_string_pretty(&res).map_err(|e| e.to_string())?,
-    )
-    .map_err(|e| format!("{}: {e}", json.display()))?;
-    std::fs::write(&cli.report, report::markdown(&res))
-        .map_err(|e| format!("{}: {e}", cli.report.display()))?;
+    std::fs::write(&json, serde_json::to_string_pretty(&res).map_err(|e| e.to_string())?)
+        .map_err(|e| format!("{}: {e}", json.display()))?;
+    std::fs::write(&cli.report, report::markdown(&res)).map_err(|e| format!("{}: {e}", cli.report.display()))?;
     let bad: Vec<&Row> = res.rows.iter().filter(|r| r.violation).collect();
     eprintln!(
         "hymesh-bench: wrote {} and {} ({} rows, {:.0} s)",
@@ -742,10 +587,7 @@ fn real_main() -> Result<(), String> {
         res.meta.wall_s
     );
     for r in &bad {
-        eprintln!(
-            "hymesh-bench: BOUND VIOLATION: {} {} at {}%: {}",
-            r.sequence, r.system, r.pct, r.note
-        );
+        eprintln!("hymesh-bench: BOUND VIOLATION: {} {} at {}%: {}", r.sequence, r.system, r.pct, r.note);
     }
     Ok(())
 }

@@ -6,21 +6,19 @@ use std::fmt::Write as _;
 use crate::{framewise_threshold, paper_thresholds, Results, Row, PRODUCTION};
 use hymesh_bench::{MESHOPT_LEVEL, ZSTD_LEVEL};
 
+/// The paper's columns for one sequence: delta-only ratios, hybrid ratios, delta frames in the hybrid (%).
+type PaperColumns = ([u32; 6], [u32; 6], [Option<u32>; 6]);
+
 /// The paper's compression ratios: (delta only, hybrid, delta frames in the hybrid %), per threshold.
 fn paper_values(seq: &str, pct: f64) -> Option<(u32, u32, Option<u32>)> {
-    let (ps, delta, hybrid, dshare): (&[f64], [u32; 6], [u32; 6], [Option<u32>; 6]) = match seq {
-        "chicken" => (
-            paper_thresholds(seq),
-            [21, 26, 28, 30, 33, 35],
-            [29, 47, 60, 77, 112, 153],
-            [Some(36), Some(22), Some(15), Some(12), None, None],
-        ),
-        "dance" => (
-            paper_thresholds(seq),
-            [10, 15, 18, 19, 21, 23],
-            [17, 28, 37, 48, 62, 72],
-            [Some(9), Some(8), Some(5), Some(3), None, None],
-        ),
+    let ps = paper_thresholds(seq);
+    let (delta, hybrid, dshare): PaperColumns = match seq {
+        "chicken" => {
+            ([21, 26, 28, 30, 33, 35], [29, 47, 60, 77, 112, 153], [Some(36), Some(22), Some(15), Some(12), None, None])
+        }
+        "dance" => {
+            ([10, 15, 18, 19, 21, 23], [17, 28, 37, 48, 62, 72], [Some(9), Some(8), Some(5), Some(3), None, None])
+        }
         _ => return None,
     };
     let i = ps.iter().position(|&p| p == pct)?;
@@ -40,7 +38,7 @@ fn thousands(n: usize) -> String {
     let s = n.to_string();
     let mut out = String::new();
     for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i) % 3 == 0 {
+        if i > 0 && (s.len() - i).is_multiple_of(3) {
             out.push(',');
         }
         out.push(c);
@@ -77,16 +75,11 @@ fn sci(x: f64) -> String {
 }
 
 fn row_of<'a>(rows: &[&'a Row], system: &str, pct: f64) -> Option<&'a Row> {
-    rows.iter()
-        .copied()
-        .find(|r| r.system == system && r.pct == pct)
+    rows.iter().copied().find(|r| r.system == system && r.pct == pct)
 }
 
 fn best<'a>(rows: &[&'a Row], pct: f64, hymesh: bool) -> Option<&'a Row> {
-    rows.iter()
-        .copied()
-        .filter(|r| r.pct == pct && r.is_hymesh == hymesh)
-        .min_by_key(|r| r.bytes)
+    rows.iter().copied().filter(|r| r.pct == pct && r.is_hymesh == hymesh).min_by_key(|r| r.bytes)
 }
 
 fn provenance(res: &Results) -> String {
@@ -155,18 +148,10 @@ pub fn markdown(res: &Results) -> String {
         }
         let _ = writeln!(s, "- **{}**:", sq.name);
         if behind.is_empty() {
-            let _ = writeln!(
-                s,
-                "  - size: hymesh is ahead of every peer at every threshold measured."
-            );
+            let _ = writeln!(s, "  - size: hymesh is ahead of every peer at every threshold measured.");
         } else {
             any_behind = true;
-            let _ = writeln!(
-                s,
-                "  - size, behind at {} of {} thresholds:",
-                behind.len(),
-                pcts.len()
-            );
+            let _ = writeln!(s, "  - size, behind at {} of {} thresholds:", behind.len(), pcts.len());
             for b in &behind {
                 let _ = writeln!(s, "    - {b}");
             }
@@ -175,18 +160,10 @@ pub fn markdown(res: &Results) -> String {
             let _ = writeln!(s, "  - size, ahead at: {}", ahead.join("; "));
         }
         // Speed at the finest production threshold measured.
-        if let Some(&p) = pcts
-            .iter()
-            .find(|&&p| PRODUCTION.contains(&p))
-            .or(pcts.first())
-        {
+        if let Some(&p) = pcts.iter().find(|&&p| PRODUCTION.contains(&p)).or(pcts.first()) {
             if let Some(h) = row_of(&rows, "hymesh hybrid", p) {
-                let peers: Vec<&&Row> =
-                    rows.iter().filter(|r| !r.is_hymesh && r.pct == p).collect();
-                if let Some(fe) = peers
-                    .iter()
-                    .max_by(|a, b| a.encode_vfps.total_cmp(&b.encode_vfps))
-                {
+                let peers: Vec<&&Row> = rows.iter().filter(|r| !r.is_hymesh && r.pct == p).collect();
+                if let Some(fe) = peers.iter().max_by(|a, b| a.encode_vfps.total_cmp(&b.encode_vfps)) {
                     let _ = writeln!(
                         s,
                         "  - speed at {}: hymesh hybrid encodes {} M vertex-frames/s, {} {} ({:.1}x); decodes {} M/s",
@@ -198,10 +175,7 @@ pub fn markdown(res: &Results) -> String {
                         mvfs(h.decode_vfps),
                     );
                 }
-                if let Some(fd) = peers
-                    .iter()
-                    .max_by(|a, b| a.decode_vfps.total_cmp(&b.decode_vfps))
-                {
+                if let Some(fd) = peers.iter().max_by(|a, b| a.decode_vfps.total_cmp(&b.decode_vfps)) {
                     let _ = writeln!(
                         s,
                         "    against {} {} M/s ({:.1}x); the memory-bandwidth bound is {} M/s (hymesh at {:.1} %).",
@@ -216,10 +190,7 @@ pub fn markdown(res: &Results) -> String {
         }
     }
     if !any_behind {
-        let _ = writeln!(
-            s,
-            "\nhymesh is smaller than every peer at every threshold measured."
-        );
+        let _ = writeln!(s, "\nhymesh is smaller than every peer at every threshold measured.");
     }
     let _ = writeln!(s);
 
@@ -233,11 +204,7 @@ pub fn markdown(res: &Results) -> String {
              within its bound T (and every decoded triangle list is the original).\n"
         );
     } else {
-        let _ = writeln!(
-            s,
-            "**{} rows exceed their bound or did not decode to the original mesh:**\n",
-            bad.len()
-        );
+        let _ = writeln!(s, "**{} rows exceed their bound or did not decode to the original mesh:**\n", bad.len());
         for r in &bad {
             let _ = writeln!(
                 s,
@@ -325,15 +292,8 @@ pub fn markdown(res: &Results) -> String {
         pcts.sort_by(f64::total_cmp);
         pcts.dedup();
         if sq.paper {
-            let (td, th) = if sq.name == "chicken" {
-                ("III", "VII")
-            } else {
-                ("IV", "VIII")
-            };
-            let _ = writeln!(
-                s,
-                "### hymesh beside the paper (compression ratio 12·V·F / bytes)\n"
-            );
+            let (td, th) = if sq.name == "chicken" { ("III", "VII") } else { ("IV", "VIII") };
+            let _ = writeln!(s, "### hymesh beside the paper (compression ratio 12·V·F / bytes)\n");
             let _ = writeln!(
                 s,
                 "| p | hymesh hybrid | paper hybrid (Table {th}) | hymesh delta | paper delta (Table {td}) | hymesh octree | \
@@ -373,20 +333,14 @@ pub fn markdown(res: &Results) -> String {
             s,
             "| p | T | system | bytes | ratio | bpvf | max err / T | RMS | KG | encode M vf/s | decode M vf/s | decode / bw bound | |"
         );
-        let _ = writeln!(
-            s,
-            "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"
-        );
+        let _ = writeln!(s, "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|");
         for &p in &pcts {
             let best_peer = best(&rows, p, false).map(|r| r.bytes);
             for r in rows.iter().filter(|r| r.pct == p) {
                 let mark = if r.violation {
                     "**BOUND VIOLATED**".to_string()
                 } else if r.is_hymesh && best_peer.is_some_and(|b| r.bytes > b) {
-                    format!(
-                        "behind best peer by {:.1} %",
-                        100.0 * (r.bytes as f64 / best_peer.unwrap() as f64 - 1.0)
-                    )
+                    format!("behind best peer by {:.1} %", 100.0 * (r.bytes as f64 / best_peer.unwrap() as f64 - 1.0))
                 } else {
                     String::new()
                 };
@@ -423,16 +377,8 @@ pub fn markdown(res: &Results) -> String {
                 paper_framewise(&sq.name).map_or(String::new(), |p| format!(" (paper: {p})"))
             );
         }
-        let _ = writeln!(
-            s,
-            "![rate-distortion, {0}](docs/bench-rd-{0}.png)\n",
-            sq.name
-        );
-        let _ = writeln!(
-            s,
-            "![frame-wise octree vs delta, {0}](docs/bench-frames-{0}.png)\n",
-            sq.name
-        );
+        let _ = writeln!(s, "![rate-distortion, {0}](docs/bench-rd-{0}.png)\n", sq.name);
+        let _ = writeln!(s, "![frame-wise octree vs delta, {0}](docs/bench-frames-{0}.png)\n", sq.name);
     }
     s
 }

@@ -22,13 +22,7 @@ pub fn delta_quantize(d: i32, min: i32, step: u32) -> u32 {
 }
 
 /// Bit `q` of the result is set when some vertex misses the bound at bit depth `q`.
-pub fn delta_check(
-    prev: &[[i32; 3]],
-    orig: &[[i32; 3]],
-    min: [i32; 3],
-    range: [u32; 3],
-    r2: u32,
-) -> u32 {
+pub fn delta_check(prev: &[[i32; 3]], orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32 {
     let mut fail = 0u32;
     for (p, o) in prev.iter().zip(orig) {
         for q in 0..32u32 {

@@ -59,12 +59,7 @@ pub fn term(t: usize, w: &[u32; 8], d: [i32; 3]) -> i64 {
 }
 
 /// Accumulates the sums of one cell (`fit_accumulate` in the shader, one workgroup per chunk).
-pub fn fit_accumulate(
-    cell: &CellGeom,
-    order: &[u32],
-    prev: &[[i32; 3]],
-    orig: &[[i32; 3]],
-) -> [i64; SUMS] {
+pub fn fit_accumulate(cell: &CellGeom, order: &[u32], prev: &[[i32; 3]], orig: &[[i32; 3]]) -> [i64; SUMS] {
     let mut sums = [0i64; SUMS];
     for &vi in &order[cell.start as usize..(cell.start + cell.len) as usize] {
         let p = prev[vi as usize];
@@ -102,11 +97,7 @@ pub fn solve(sums: &[i64; SUMS]) -> [[f64; 3]; 8] {
             a[k][j] = v;
         }
     }
-    let t = [
-        sums[60] as f64 / n as f64,
-        sums[61] as f64 / n as f64,
-        sums[62] as f64 / n as f64,
-    ];
+    let t = [sums[60] as f64 / n as f64, sums[61] as f64 / n as f64, sums[62] as f64 / n as f64];
     let trace: f64 = (0..8).map(|i| a[i][i]).sum();
     let lambda = 1e-3 * trace / 8.0 + 1e-12;
     let mut rhs = [[0f64; 3]; 8];
@@ -176,13 +167,7 @@ mod tests {
     #[test]
     fn recovers_an_affine_motion() {
         // Vertices on a 5^3 grid in a cell of edge 256; motion d = (x/4, -y/8, 3) is trilinear.
-        let cell = CellGeom {
-            origin: [0; 3],
-            h: 8,
-            start: 0,
-            len: 125,
-            _pad: [0; 2],
-        };
+        let cell = CellGeom { origin: [0; 3], h: 8, start: 0, len: 125, _pad: [0; 2] };
         let mut prev = vec![];
         let mut orig = vec![];
         for x in 0..5 {
@@ -204,13 +189,7 @@ mod tests {
 
     #[test]
     fn single_vertex_gives_its_translation() {
-        let cell = CellGeom {
-            origin: [0; 3],
-            h: 4,
-            start: 0,
-            len: 1,
-            _pad: [0; 2],
-        };
+        let cell = CellGeom { origin: [0; 3], h: 4, start: 0, len: 1, _pad: [0; 2] };
         let m = solve(&fit_accumulate(&cell, &[0], &[[3, 5, 7]], &[[13, -5, 7]]));
         for c in m {
             assert!((c[0] - 10.0).abs() < 1e-6 && (c[1] + 10.0).abs() < 1e-6 && c[2].abs() < 1e-6);

@@ -63,9 +63,5 @@ pub fn trilerp(m: &[[i32; 3]; 8], u: [i32; 3]) -> [i32; 3] {
 /// Local coordinates of vertex `p` in `cell`.
 #[inline]
 pub fn local_coords(p: [i32; 3], cell: &CellGeom) -> [i32; 3] {
-    [
-        frac8(p[0] - cell.origin[0], cell.h),
-        frac8(p[1] - cell.origin[1], cell.h),
-        frac8(p[2] - cell.origin[2], cell.h),
-    ]
+    [frac8(p[0] - cell.origin[0], cell.h), frac8(p[1] - cell.origin[1], cell.h), frac8(p[2] - cell.origin[2], cell.h)]
 }

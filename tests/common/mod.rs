@@ -39,9 +39,7 @@ pub enum Motion {
 
 /// Deterministic pseudo-random numbers in [-1, 1).
 pub fn rnd(seed: &mut u64) -> f32 {
-    *seed = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
+    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
     ((*seed >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
 }
 
@@ -74,16 +72,8 @@ pub fn animate(
                         let (c, sn) = (a.cos(), a.sin());
                         [c * x - sn * z, y, sn * x + c * z]
                     }
-                    Motion::Bend => [
-                        x,
-                        y + 0.4 * t * x * x,
-                        z + 0.3 * (t * 6.0 + x * 4.0).sin() * t,
-                    ],
-                    Motion::Noise => [
-                        x + 0.02 * rnd(&mut s),
-                        y + 0.02 * rnd(&mut s),
-                        z + 0.02 * rnd(&mut s),
-                    ],
+                    Motion::Bend => [x, y + 0.4 * t * x * x, z + 0.3 * (t * 6.0 + x * 4.0).sin() * t],
+                    Motion::Noise => [x + 0.02 * rnd(&mut s), y + 0.02 * rnd(&mut s), z + 0.02 * rnd(&mut s)],
                     Motion::Jump => {
                         let k = if f % 3 == 1 { 5.0 } else { 0.0 };
                         [x + k, y - k, z + 0.5 * rnd(&mut s)]
@@ -102,10 +92,7 @@ pub fn max_error(a: &Animation, b: &[Vec<[f32; 3]>]) -> (f64, usize, usize) {
     let mut m = (0f64, 0, 0);
     for (f, (fa, fb)) in a.frames.iter().zip(b).enumerate() {
         for (v, (p, q)) in fa.iter().zip(fb).enumerate() {
-            let d = (0..3)
-                .map(|k| (p[k] as f64 - q[k] as f64).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let d = (0..3).map(|k| (p[k] as f64 - q[k] as f64).powi(2)).sum::<f64>().sqrt();
             if d > m.0 {
                 m = (d, f, v);
             }

@@ -55,19 +55,9 @@ struct Document {
 
 enum Original {
     None,
-    Loading {
-        path: PathBuf,
-        rx: Receiver<Result<Animation, String>>,
-    },
-    Loaded {
-        path: PathBuf,
-        anim: Arc<Animation>,
-        id: u64,
-    },
-    Failed {
-        path: PathBuf,
-        error: String,
-    },
+    Loading { path: PathBuf, rx: Receiver<Result<Animation, String>> },
+    Loaded { path: PathBuf, anim: Arc<Animation>, id: u64 },
+    Failed { path: PathBuf, error: String },
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -130,11 +120,7 @@ impl ViewerApp {
     /// Creates the app: installs the renderer in egui-wgpu's callback resources and opens what
     /// the command line names.
     pub fn new(cc: &eframe::CreationContext<'_>, launch: Launch) -> ViewerApp {
-        let mut settings = if launch.no_persist {
-            Settings::default()
-        } else {
-            Settings::from_storage(cc.storage)
-        };
+        let mut settings = if launch.no_persist { Settings::default() } else { Settings::from_storage(cc.storage) };
         if let Some(w) = launch.wireframe {
             settings.wireframe = w;
         }
@@ -157,8 +143,7 @@ impl ViewerApp {
             playback: Playback::new(1, 30.0),
             settings,
             doc: None,
-            open_error: (!has_renderer)
-                .then(|| "no wgpu renderer: the 3D view is unavailable".to_owned()),
+            open_error: (!has_renderer).then(|| "no wgpu renderer: the 3D view is unavailable".to_owned()),
             original: Original::None,
             shown: None,
             colors: None,
@@ -223,11 +208,7 @@ impl ViewerApp {
         self.frame_pending = self.settings.last_file.as_deref() != Some(canonical.as_path());
         self.settings.last_file = Some(canonical);
         let mesh_id = self.next_id();
-        self.doc = Some(Document {
-            info,
-            source,
-            mesh_id,
-        });
+        self.doc = Some(Document { info, source, mesh_id });
         self.shown = None;
         self.colors = None;
         self.meter = PlayMeter::default();
@@ -245,10 +226,7 @@ impl ViewerApp {
             let _ = tx.send(r);
             notify();
         });
-        self.original = Original::Loading {
-            path: path.to_path_buf(),
-            rx,
-        };
+        self.original = Original::Loading { path: path.to_path_buf(), rx };
     }
 
     fn poll_original(&mut self) {
@@ -257,19 +235,12 @@ impl ViewerApp {
             match rx.try_recv() {
                 Ok(Ok(anim)) => {
                     let id = self.next_id();
-                    self.original = Original::Loaded {
-                        path,
-                        anim: Arc::new(anim),
-                        id,
-                    };
+                    self.original = Original::Loaded { path, anim: Arc::new(anim), id };
                 }
                 Ok(Err(error)) => self.original = Original::Failed { path, error },
                 Err(TryRecvError::Empty) => {}
                 Err(TryRecvError::Disconnected) => {
-                    self.original = Original::Failed {
-                        path,
-                        error: "the loading thread stopped".into(),
-                    }
+                    self.original = Original::Failed { path, error: "the loading thread stopped".into() }
                 }
             }
         }
@@ -304,13 +275,7 @@ impl ViewerApp {
     }
 
     fn handle_dropped_files(&mut self, ctx: &egui::Context) {
-        let dropped: Vec<PathBuf> = ctx.input(|i| {
-            i.raw
-                .dropped_files
-                .iter()
-                .map(|f| f.path().to_path_buf())
-                .collect()
-        });
+        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).collect());
         for p in dropped {
             if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("hym")) {
                 self.open_stream(&p);
@@ -328,11 +293,7 @@ impl ViewerApp {
         if ctx.egui_wants_keyboard_input() {
             return;
         }
-        let keys = self
-            .doc
-            .as_ref()
-            .map(|d| d.info.keys.clone())
-            .unwrap_or_default();
+        let keys = self.doc.as_ref().map(|d| d.info.keys.clone()).unwrap_or_default();
         let n = self.playback.frame_count();
         ctx.input_mut(|i| {
             let big = i.modifiers.shift;
@@ -376,11 +337,7 @@ impl ViewerApp {
         let dt = self.last_time.map_or(0.0, |t| now - t);
         self.last_time = Some(now);
         if dt > 0.0 {
-            self.ui_fps = if self.ui_fps > 0.0 {
-                0.9 * self.ui_fps + 0.1 / dt
-            } else {
-                1.0 / dt
-            };
+            self.ui_fps = if self.ui_fps > 0.0 { 0.9 * self.ui_fps + 0.1 / dt } else { 1.0 / dt };
         }
         let was_playing = self.playback.playing;
         self.playback.tick(dt);
@@ -418,23 +375,13 @@ impl ViewerApp {
             Ok((a, id)) => (Some(Arc::clone(a)), id),
             Err(_) => (None, 0),
         };
-        let key = ColorKey {
-            mesh_id: doc.mesh_id,
-            frame: shown.index,
-            original: orig_id,
-            opts: self.color_options(),
-        };
+        let key = ColorKey { mesh_id: doc.mesh_id, frame: shown.index, original: orig_id, opts: self.color_options() };
         if self.colors.as_ref().is_none_or(|c| c.key != key) {
             let t = doc.info.threshold();
             let o = orig.as_ref().map(|a| a.frames[shown.index].as_slice());
             let (colors, summary) = frame_colors(&shown.positions, o, t, &key.opts);
             let id = self.next_id();
-            self.colors = Some(Colors {
-                key,
-                id,
-                colors: Arc::new(colors),
-                summary,
-            });
+            self.colors = Some(Colors { key, id, colors: Arc::new(colors), summary });
         }
     }
 
@@ -442,9 +389,7 @@ impl ViewerApp {
         ui.horizontal(|ui| {
             ui.label("Stream");
             let r = ui.add(
-                egui::TextEdit::singleline(&mut self.stream_text)
-                    .hint_text("path to a .hym file")
-                    .desired_width(320.0),
+                egui::TextEdit::singleline(&mut self.stream_text).hint_text("path to a .hym file").desired_width(320.0),
             );
             let enter = r.lost_focus() && ui.input(|i| i.key_pressed(Key::Enter));
             if ui.button("Open").clicked() || enter {
@@ -479,17 +424,11 @@ impl ViewerApp {
                 });
             }
             Original::Failed { path, error } => {
-                ui.colored_label(
-                    Color32::from_rgb(255, 110, 100),
-                    format!("original {}: {error}", path.display()),
-                );
+                ui.colored_label(Color32::from_rgb(255, 110, 100), format!("original {}: {error}", path.display()));
             }
             Original::Loaded { path, anim, .. } => match self.matching_original() {
                 Err(e) if !e.is_empty() => {
-                    ui.colored_label(
-                        Color32::from_rgb(255, 110, 100),
-                        format!("original {}: {e}", path.display()),
-                    );
+                    ui.colored_label(Color32::from_rgb(255, 110, 100), format!("original {}: {e}", path.display()));
                 }
                 _ => {
                     ui.label(
@@ -508,48 +447,24 @@ impl ViewerApp {
     }
 
     fn transport(&mut self, ui: &mut egui::Ui) {
-        let keys = self
-            .doc
-            .as_ref()
-            .map(|d| d.info.keys.clone())
-            .unwrap_or_default();
+        let keys = self.doc.as_ref().map(|d| d.info.keys.clone()).unwrap_or_default();
         let n = self.playback.frame_count();
         ui.horizontal(|ui| {
-            if ui
-                .button("|<")
-                .on_hover_text("previous key frame (Page Up)")
-                .clicked()
-            {
+            if ui.button("|<").on_hover_text("previous key frame (Page Up)").clicked() {
                 let f = prev_key(&keys, self.playback.frame());
                 self.seek(f);
             }
             if ui.button("<").on_hover_text("step back (Left)").clicked() {
                 self.playback.step(-1);
             }
-            let label = if self.playback.playing {
-                "Pause"
-            } else {
-                " Play "
-            };
-            if ui
-                .button(label)
-                .on_hover_text("play / pause (Space)")
-                .clicked()
-            {
+            let label = if self.playback.playing { "Pause" } else { " Play " };
+            if ui.button(label).on_hover_text("play / pause (Space)").clicked() {
                 self.playback.toggle();
             }
-            if ui
-                .button(">")
-                .on_hover_text("step forward (Right)")
-                .clicked()
-            {
+            if ui.button(">").on_hover_text("step forward (Right)").clicked() {
                 self.playback.step(1);
             }
-            if ui
-                .button(">|")
-                .on_hover_text("next key frame (Page Down)")
-                .clicked()
-            {
+            if ui.button(">|").on_hover_text("next key frame (Page Down)").clicked() {
                 let f = next_key(&keys, self.playback.frame());
                 self.seek(f);
             }
@@ -577,10 +492,7 @@ impl ViewerApp {
             let mut f = self.playback.frame();
             ui.spacing_mut().slider_width = (ui.available_width() - 90.0).max(100.0);
             if ui
-                .add(
-                    egui::Slider::new(&mut f, 0..=n.saturating_sub(1))
-                        .text(format!("/ {}", n.saturating_sub(1))),
-                )
+                .add(egui::Slider::new(&mut f, 0..=n.saturating_sub(1)).text(format!("/ {}", n.saturating_sub(1))))
                 .changed()
             {
                 self.seek(f);
@@ -605,11 +517,7 @@ impl ViewerApp {
         for (a, b, k) in kind_runs(&kinds) {
             let (x0, _) = frame_span(a, strip.left(), strip.width(), n);
             let (_, x1) = frame_span(b - 1, strip.left(), strip.width(), n);
-            p.rect_filled(
-                Rect::from_x_y_ranges(x0..=x1, strip.y_range()),
-                0.0,
-                kind_color(k),
-            );
+            p.rect_filled(Rect::from_x_y_ranges(x0..=x1, strip.y_range()), 0.0, kind_color(k));
         }
         for &f in &cached {
             let (x0, x1) = frame_span(f, strip.left(), strip.width(), n);
@@ -621,10 +529,7 @@ impl ViewerApp {
         }
         let (x0, x1) = frame_span(current, strip.left(), strip.width(), n);
         let xc = (x0 + x1) / 2.0;
-        p.line_segment(
-            [egui::pos2(xc, rect.top()), egui::pos2(xc, rect.bottom())],
-            Stroke::new(2.0, Color32::WHITE),
-        );
+        p.line_segment([egui::pos2(xc, rect.top()), egui::pos2(xc, rect.bottom())], Stroke::new(2.0, Color32::WHITE));
         if let Some(pos) = resp.interact_pointer_pos() {
             if resp.clicked() || resp.dragged() {
                 seek_to = frame_at(pos.x, strip.left(), strip.width(), n);
@@ -646,10 +551,7 @@ impl ViewerApp {
                 FrameKind::Delta => 2,
             };
             bars[i].push(
-                egui_plot::Bar::new(f as f64, e.len as f64)
-                    .width(1.0)
-                    .stroke(Stroke::NONE)
-                    .fill(kind_color(e.kind)),
+                egui_plot::Bar::new(f as f64, e.len as f64).width(1.0).stroke(Stroke::NONE).fill(kind_color(e.kind)),
             );
         }
         let [key, oct, del] = bars;
@@ -666,20 +568,14 @@ impl ViewerApp {
             .y_axis_label("bytes")
             .legend(egui_plot::Legend::default().position(egui_plot::Corner::RightTop))
             .show(ui, |pu| {
-                for (name, bars, kind) in [
-                    ("key", key, FrameKind::Key),
-                    ("octree", oct, FrameKind::Octree),
-                    ("delta", del, FrameKind::Delta),
-                ] {
+                for (name, bars, kind) in
+                    [("key", key, FrameKind::Key), ("octree", oct, FrameKind::Octree), ("delta", del, FrameKind::Delta)]
+                {
                     if !bars.is_empty() {
                         pu.bar_chart(egui_plot::BarChart::new(name, bars).color(kind_color(kind)));
                     }
                 }
-                pu.vline(
-                    egui_plot::VLine::new("current frame", current as f64)
-                        .color(Color32::WHITE)
-                        .width(1.5),
-                );
+                pu.vline(egui_plot::VLine::new("current frame", current as f64).color(Color32::WHITE).width(1.5));
                 pu.pointer_coordinate()
             });
         if resp.response.clicked() || resp.response.dragged() {
@@ -698,7 +594,12 @@ impl ViewerApp {
                 let (k, o, d) = i.kind_counts();
                 let st = doc.source.stats();
                 egui::Grid::new("stats").num_columns(2).striped(true).show(ui, |ui| {
-                    let name = i.path.as_ref().and_then(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                    let name = i
+                        .path
+                        .as_ref()
+                        .and_then(|p| p.file_name())
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default();
                     ui.label("file");
                     ui.label(name);
                     ui.end_row();
@@ -714,8 +615,11 @@ impl ViewerApp {
                     ui.label("frame rate");
                     match i.header.frame_rate {
                         Some(r) if (r as f64 - i.frame_rate()).abs() < 1e-6 => ui.label(format!("{r:.2} fps")),
-                        Some(r) => ui.label(format!("{:.0} fps (stream says {r:.2}: not a playback rate)", i.frame_rate()))
-                            .on_hover_text("PC2 caches store the sample interval in frames, which the stream keeps as 1/interval"),
+                        Some(r) => ui
+                            .label(format!("{:.0} fps (stream says {r:.2}: not a playback rate)", i.frame_rate()))
+                            .on_hover_text(
+                                "PC2 caches store the sample interval in frames, which the stream keeps as 1/interval",
+                            ),
                         None => ui.label(format!("{:.0} fps (assumed)", i.frame_rate())),
                     };
                     ui.end_row();
@@ -791,38 +695,25 @@ impl ViewerApp {
             return;
         }
         ui.checkbox(&mut self.settings.heatmap, "heatmap (H)");
-        egui::ComboBox::from_label("colour map")
-            .selected_text(self.settings.colormap.name())
-            .show_ui(ui, |ui| {
-                for m in ColorMap::ALL {
-                    ui.selectable_value(&mut self.settings.colormap, m, m.name());
-                }
-            });
+        egui::ComboBox::from_label("colour map").selected_text(self.settings.colormap.name()).show_ui(ui, |ui| {
+            for m in ColorMap::ALL {
+                ui.selectable_value(&mut self.settings.colormap, m, m.name());
+            }
+        });
         legend(ui, self.settings.colormap, t);
         if let Some(s) = self.colors.as_ref().and_then(|c| c.summary) {
             egui::Grid::new("errors").num_columns(2).show(ui, |ui| {
                 ui.label("max error");
-                ui.label(format!(
-                    "{}  ({:.1} % of T)",
-                    format_distance(s.max),
-                    100.0 * s.max / t
-                ));
+                ui.label(format!("{}  ({:.1} % of T)", format_distance(s.max), 100.0 * s.max / t));
                 ui.end_row();
                 ui.label("RMS error");
-                ui.label(format!(
-                    "{}  ({:.1} % of T)",
-                    format_distance(s.rms),
-                    100.0 * s.rms / t
-                ));
+                ui.label(format!("{}  ({:.1} % of T)", format_distance(s.rms), 100.0 * s.rms / t));
                 ui.end_row();
                 ui.label("above T");
                 if s.above_threshold == 0 {
                     ui.label("none (as guaranteed)");
                 } else {
-                    ui.colored_label(
-                        Color32::from_rgb(255, 110, 100),
-                        format!("{} vertices!", s.above_threshold),
-                    );
+                    ui.colored_label(Color32::from_rgb(255, 110, 100), format!("{} vertices!", s.above_threshold));
                 }
                 ui.end_row();
             });
@@ -840,11 +731,7 @@ impl ViewerApp {
 
     fn view_3d(&mut self, ui: &mut egui::Ui) {
         let (rect, resp) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
-        ui.painter().rect_filled(
-            rect,
-            0.0,
-            Color32::from_rgb(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2]),
-        );
+        ui.painter().rect_filled(rect, 0.0, Color32::from_rgb(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2]));
         let aspect = rect.width() / rect.height().max(1.0);
         let cam = &mut self.settings.camera;
         let shift = ui.input(|i| i.modifiers.shift);
@@ -871,42 +758,25 @@ impl ViewerApp {
         }
         if self.frame_pending {
             // Frame the frame under the playhead (not a stale one still on screen while it decodes).
-            let current = self
-                .shown
-                .as_ref()
-                .filter(|f| self.playback.playing || f.index == self.playback.frame());
+            let current = self.shown.as_ref().filter(|f| self.playback.playing || f.index == self.playback.frame());
             if let Some((c, r)) = current.and_then(|f| crate::mesh::bounding_sphere(&f.positions)) {
                 self.settings.camera.frame(c, r, aspect);
                 self.frame_pending = false;
             }
         }
         let scene = match (&self.doc, &self.shown, &self.colors) {
-            (Some(doc), Some(f), Some(c)) => Some(scene_frame(
-                &doc.info,
-                doc.mesh_id,
-                f,
-                c.id,
-                Arc::clone(&c.colors),
-            )),
+            (Some(doc), Some(f), Some(c)) => Some(scene_frame(&doc.info, doc.mesh_id, f, c.id, Arc::clone(&c.colors))),
             _ => None,
         };
         if self.has_renderer {
-            let view =
-                ViewParams::from_camera(&self.settings.camera, aspect, self.settings.wireframe);
-            ui.painter().add(egui_wgpu::Callback::new_paint_callback(
-                rect,
-                ViewCallback { scene, view },
-            ));
+            let view = ViewParams::from_camera(&self.settings.camera, aspect, self.settings.wireframe);
+            ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, ViewCallback { scene, view }));
         }
         // Overlays: frame number and kind, and any decoding error for it.
         if let Some(doc) = &self.doc {
             let f = self.playback.frame();
             let kind = doc.info.frames[f].kind;
-            let mut text = format!(
-                "frame {f} / {}  ·  {}",
-                doc.info.frame_count() - 1,
-                kind.name()
-            );
+            let mut text = format!("frame {f} / {}  ·  {}", doc.info.frame_count() - 1, kind.name());
             if self.shown.as_ref().is_some_and(|s| s.index != f) {
                 text.push_str("  ·  decoding…");
             }
@@ -987,31 +857,16 @@ fn legend(ui: &mut egui::Ui, map: ColorMap, threshold: f64) {
         let c = map.sample((i as f32 + 0.5) / steps as f32);
         let x0 = bar.left() + bar.width() * i as f32 / steps as f32;
         let x1 = bar.left() + bar.width() * (i + 1) as f32 / steps as f32 + 0.5;
-        p.rect_filled(
-            Rect::from_x_y_ranges(x0..=x1, bar.y_range()),
-            0.0,
-            Color32::from_rgb(c[0], c[1], c[2]),
-        );
+        p.rect_filled(Rect::from_x_y_ranges(x0..=x1, bar.y_range()), 0.0, Color32::from_rgb(c[0], c[1], c[2]));
     }
     for (i, v) in legend_ticks(threshold, 4).into_iter().enumerate() {
         let x = bar.left() + bar.width() * i as f32 / 4.0;
         p.line_segment(
-            [
-                egui::pos2(x, bar.bottom()),
-                egui::pos2(x, bar.bottom() + 4.0),
-            ],
+            [egui::pos2(x, bar.bottom()), egui::pos2(x, bar.bottom() + 4.0)],
             Stroke::new(1.0, Color32::GRAY),
         );
-        let label = if i == 4 {
-            format!("{} = T", format_distance(v))
-        } else {
-            format_distance(v)
-        };
-        let align = if i == 4 {
-            egui::Align2::RIGHT_TOP
-        } else {
-            egui::Align2::CENTER_TOP
-        };
+        let label = if i == 4 { format!("{} = T", format_distance(v)) } else { format_distance(v) };
+        let align = if i == 4 { egui::Align2::RIGHT_TOP } else { egui::Align2::CENTER_TOP };
         let x = if i == 4 { x + 14.0 } else { x };
         p.text(
             egui::pos2(x, bar.bottom() + 5.0),
@@ -1032,16 +887,8 @@ fn format_bytes(n: usize) -> String {
 }
 
 fn save_color_image(img: &egui::ColorImage, path: &Path) -> Result<(), String> {
-    let rgba: Vec<u8> = img
-        .pixels
-        .iter()
-        .flat_map(|c| c.to_srgba_unmultiplied())
-        .collect();
-    let image = crate::offscreen::Image {
-        width: img.size[0] as u32,
-        height: img.size[1] as u32,
-        rgba,
-    };
+    let rgba: Vec<u8> = img.pixels.iter().flat_map(|c| c.to_srgba_unmultiplied()).collect();
+    let image = crate::offscreen::Image { width: img.size[0] as u32, height: img.size[1] as u32, rgba };
     image.save_png(path)
 }
 
@@ -1059,20 +906,14 @@ impl eframe::App for ViewerApp {
             self.top_bar(ui);
             ui.add_space(2.0);
         });
-        egui::Panel::bottom("timeline")
-            .resizable(false)
-            .show(ui, |ui| {
-                ui.add_space(4.0);
-                self.transport(ui);
-                self.timeline(ui);
-            });
-        egui::Panel::right("side")
-            .resizable(true)
-            .default_size(330.0)
-            .min_size(240.0)
-            .show(ui, |ui| {
-                self.side_panel(ui);
-            });
+        egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| {
+            ui.add_space(4.0);
+            self.transport(ui);
+            self.timeline(ui);
+        });
+        egui::Panel::right("side").resizable(true).default_size(330.0).min_size(240.0).show(ui, |ui| {
+            self.side_panel(ui);
+        });
         egui::CentralPanel::no_frame().show(ui, |ui| {
             self.view_3d(ui);
         });
@@ -1088,9 +929,7 @@ impl eframe::App for ViewerApp {
 
         self.screenshot_step(&ctx, now);
         if self.playback.playing {
-            ctx.request_repaint_after(Duration::from_secs_f64(
-                self.playback.time_to_next_frame().clamp(0.001, 0.1),
-            ));
+            ctx.request_repaint_after(Duration::from_secs_f64(self.playback.time_to_next_frame().clamp(0.001, 0.1)));
         }
     }
 

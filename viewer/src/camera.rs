@@ -25,13 +25,7 @@ pub struct OrbitCamera {
 
 impl Default for OrbitCamera {
     fn default() -> Self {
-        OrbitCamera {
-            target: [0.0; 3],
-            yaw: 0.5,
-            pitch: 0.3,
-            distance: 3.0,
-            fov_y: 40f32.to_radians(),
-        }
+        OrbitCamera { target: [0.0; 3], yaw: 0.5, pitch: 0.3, distance: 3.0, fov_y: 40f32.to_radians() }
     }
 }
 
@@ -40,38 +34,18 @@ impl OrbitCamera {
         let d = OrbitCamera::default();
         let ok = |x: f32| x.is_finite();
         OrbitCamera {
-            target: if self.target.iter().all(|&x| ok(x)) {
-                self.target
-            } else {
-                d.target
-            },
+            target: if self.target.iter().all(|&x| ok(x)) { self.target } else { d.target },
             yaw: if ok(self.yaw) { self.yaw } else { d.yaw },
-            pitch: if ok(self.pitch) {
-                self.pitch.clamp(-MAX_PITCH, MAX_PITCH)
-            } else {
-                d.pitch
-            },
-            distance: if ok(self.distance) && self.distance > 0.0 {
-                self.distance
-            } else {
-                d.distance
-            },
-            fov_y: if ok(self.fov_y) {
-                self.fov_y.clamp(0.1, 2.5)
-            } else {
-                d.fov_y
-            },
+            pitch: if ok(self.pitch) { self.pitch.clamp(-MAX_PITCH, MAX_PITCH) } else { d.pitch },
+            distance: if ok(self.distance) && self.distance > 0.0 { self.distance } else { d.distance },
+            fov_y: if ok(self.fov_y) { self.fov_y.clamp(0.1, 2.5) } else { d.fov_y },
         }
     }
 
     /// Unit vector from the target towards the eye.
     pub fn back(&self) -> Vec3 {
         let c = self.sanitized();
-        Vec3::new(
-            c.pitch.cos() * c.yaw.sin(),
-            c.pitch.sin(),
-            c.pitch.cos() * c.yaw.cos(),
-        )
+        Vec3::new(c.pitch.cos() * c.yaw.sin(), c.pitch.sin(), c.pitch.cos() * c.yaw.cos())
     }
 
     pub fn eye(&self) -> Vec3 {
@@ -101,11 +75,7 @@ impl OrbitCamera {
     pub fn proj(&self, aspect: f32) -> Mat4 {
         let c = self.sanitized();
         let (n, f) = self.near_far();
-        let aspect = if aspect.is_finite() && aspect > 0.0 {
-            aspect
-        } else {
-            1.0
-        };
+        let aspect = if aspect.is_finite() && aspect > 0.0 { aspect } else { 1.0 };
         Mat4::perspective_rh(c.fov_y, aspect, n, f)
     }
 
@@ -144,19 +114,11 @@ impl OrbitCamera {
     /// `radius` fits the viewport of aspect `aspect` with a small margin.
     pub fn frame(&mut self, center: Vec3, radius: f32, aspect: f32) {
         *self = self.sanitized();
-        let aspect = if aspect.is_finite() && aspect > 0.0 {
-            aspect
-        } else {
-            1.0
-        };
+        let aspect = if aspect.is_finite() && aspect > 0.0 { aspect } else { 1.0 };
         let half_y = self.fov_y * 0.5;
         let half_x = (half_y.tan() * aspect).atan();
         let half = half_y.min(half_x);
-        let r = if radius.is_finite() && radius > 0.0 {
-            radius
-        } else {
-            1.0
-        };
+        let r = if radius.is_finite() && radius > 0.0 { radius } else { 1.0 };
         self.target = center.to_array();
         self.distance = r * 1.08 / half.sin();
     }
@@ -175,11 +137,7 @@ mod tests {
     fn framing_puts_the_whole_box_in_view() {
         for aspect in [0.5f32, 1.0, 2.4] {
             for (yaw, pitch) in [(0.0, 0.0), (1.0, 0.7), (-2.0, -1.2)] {
-                let mut c = OrbitCamera {
-                    yaw,
-                    pitch,
-                    ..Default::default()
-                };
+                let mut c = OrbitCamera { yaw, pitch, ..Default::default() };
                 let (lo, hi) = (Vec3::new(-3.0, 10.0, 2.0), Vec3::new(5.0, 11.0, 7.0));
                 let center = (lo + hi) * 0.5;
                 c.frame(center, ((hi - lo) * 0.5).length(), aspect);
@@ -193,10 +151,7 @@ mod tests {
                         if i & 4 == 0 { lo.z } else { hi.z },
                     );
                     let q = ndc(m, p);
-                    assert!(
-                        q.x.abs() <= 1.0 && q.y.abs() <= 1.0,
-                        "corner {p} at {q} (aspect {aspect})"
-                    );
+                    assert!(q.x.abs() <= 1.0 && q.y.abs() <= 1.0, "corner {p} at {q} (aspect {aspect})");
                     assert!(q.z > 0.0 && q.z < 1.0, "corner {p} depth {}", q.z);
                     max_extent = max_extent.max(q.x.abs()).max(q.y.abs());
                 }
@@ -209,12 +164,7 @@ mod tests {
 
     #[test]
     fn default_direction_looks_down_minus_z() {
-        let c = OrbitCamera {
-            yaw: 0.0,
-            pitch: 0.0,
-            distance: 2.0,
-            ..Default::default()
-        };
+        let c = OrbitCamera { yaw: 0.0, pitch: 0.0, distance: 2.0, ..Default::default() };
         assert!((c.eye() - Vec3::new(0.0, 0.0, 2.0)).length() < 1e-6);
         let (r, u) = c.right_up();
         assert!((r - Vec3::X).length() < 1e-6 && (u - Vec3::Y).length() < 1e-6);
@@ -235,20 +185,13 @@ mod tests {
 
     #[test]
     fn pan_moves_the_target_across_the_view_only() {
-        let mut c = OrbitCamera {
-            yaw: 0.7,
-            pitch: 0.4,
-            ..Default::default()
-        };
+        let mut c = OrbitCamera { yaw: 0.7, pitch: 0.4, ..Default::default() };
         let before = Vec3::from(c.target);
         let back = c.back();
         c.pan(30.0, -12.0, 600.0);
         let moved = Vec3::from(c.target) - before;
         assert!(moved.length() > 0.0);
-        assert!(
-            moved.dot(back).abs() < 1e-5,
-            "pan must not move along the view axis"
-        );
+        assert!(moved.dot(back).abs() < 1e-5, "pan must not move along the view axis");
         // Dragging right moves the target left (the scene follows the mouse).
         let (right, _) = c.right_up();
         assert!(moved.dot(right) < 0.0);
@@ -266,12 +209,7 @@ mod tests {
 
     #[test]
     fn corrupt_persisted_values_are_repaired() {
-        let c = OrbitCamera {
-            target: [f32::NAN, 0.0, 0.0],
-            distance: -1.0,
-            pitch: 9.0,
-            ..Default::default()
-        };
+        let c = OrbitCamera { target: [f32::NAN, 0.0, 0.0], distance: -1.0, pitch: 9.0, ..Default::default() };
         assert!(c.view_proj(1.5).is_finite());
         assert!(c.eye().is_finite());
     }

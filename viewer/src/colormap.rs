@@ -82,30 +82,9 @@ fn viridis_poly(t: f32) -> [f32; 3] {
 
 /// Polynomial approximation of turbo (degree 5).
 fn turbo_poly(t: f32) -> [f32; 3] {
-    const R: [f32; 6] = [
-        0.135_721_38,
-        4.615_392_6,
-        -42.660_32,
-        132.131_08,
-        -152.942_4,
-        59.286_38,
-    ];
-    const G: [f32; 6] = [
-        0.091_402_61,
-        2.194_188_4,
-        4.842_966_6,
-        -14.185_033,
-        4.277_298_6,
-        2.829_566,
-    ];
-    const B: [f32; 6] = [
-        0.106_673_3,
-        12.641_946,
-        -60.582_05,
-        110.362_77,
-        -89.903_11,
-        27.348_25,
-    ];
+    const R: [f32; 6] = [0.135_721_38, 4.615_392_6, -42.660_32, 132.131_08, -152.942_4, 59.286_38];
+    const G: [f32; 6] = [0.091_402_61, 2.194_188_4, 4.842_966_6, -14.185_033, 4.277_298_6, 2.829_566];
+    const B: [f32; 6] = [0.106_673_3, 12.641_946, -60.582_05, 110.362_77, -89.903_11, 27.348_25];
     let eval = |k: &[f32; 6]| k.iter().rev().fold(0.0, |acc, c| acc * t + c);
     [eval(&R), eval(&G), eval(&B)]
 }
@@ -162,20 +141,13 @@ pub fn vertex_errors(original: &[[f32; 3]], decoded: &[[f32; 3]]) -> Vec<f32> {
     original
         .iter()
         .zip(decoded)
-        .map(|(o, d)| {
-            ((0..3)
-                .map(|a| (d[a] as f64 - o[a] as f64).powi(2))
-                .sum::<f64>())
-            .sqrt() as f32
-        })
+        .map(|(o, d)| ((0..3).map(|a| (d[a] as f64 - o[a] as f64).powi(2)).sum::<f64>()).sqrt() as f32)
         .collect()
 }
 
 /// Tick values for the legend: `n + 1` evenly spaced values from 0 to `threshold`.
 pub fn legend_ticks(threshold: f64, n: usize) -> Vec<f64> {
-    (0..=n)
-        .map(|i| threshold * i as f64 / n.max(1) as f64)
-        .collect()
+    (0..=n).map(|i| threshold * i as f64 / n.max(1) as f64).collect()
 }
 
 /// Formats a distance compactly with 3 significant digits (`0.0182`, `1.82e-5`).
@@ -210,10 +182,7 @@ mod tests {
         ];
         for (t, want) in refs {
             let got = ColorMap::Viridis.sample(t);
-            assert!(
-                close(got, want, 6),
-                "viridis({t}) = {got:?}, expected about {want:?}"
-            );
+            assert!(close(got, want, 6), "viridis({t}) = {got:?}, expected about {want:?}");
         }
     }
 
@@ -222,10 +191,7 @@ mod tests {
         // Google's turbo at 0.5 and 1 (the polynomial fit is within a few percent there).
         for (t, want) in [(0.5, [164, 252, 60]), (1.0, [122, 4, 3])] {
             let got = ColorMap::Turbo.sample(t);
-            assert!(
-                close(got, want, 25),
-                "turbo({t}) = {got:?}, expected about {want:?}"
-            );
+            assert!(close(got, want, 25), "turbo({t}) = {got:?}, expected about {want:?}");
         }
         let c = |t: f32| ColorMap::Turbo.sample(t).map(|x| x as i32);
         let [r, g, b] = c(0.1);
@@ -239,10 +205,7 @@ mod tests {
         let [r, g, b] = c(0.9);
         assert!(r > g + 100 && r > b + 100, "0.9 is red: {:?}", c(0.9));
         // Both ends are dark.
-        assert!(
-            luminance(ColorMap::Turbo.sample(0.0)) < 0.03
-                && luminance(ColorMap::Turbo.sample(1.0)) < 0.08
-        );
+        assert!(luminance(ColorMap::Turbo.sample(0.0)) < 0.03 && luminance(ColorMap::Turbo.sample(1.0)) < 0.08);
     }
 
     #[test]
@@ -273,17 +236,11 @@ mod tests {
             let mid = m.sample(t);
             for c in 0..3 {
                 let want = (a[c] as f32 + b[c] as f32) / 2.0;
-                assert!(
-                    (mid[c] as f32 - want).abs() <= 1.0,
-                    "{m:?} channel {c}: {mid:?} between {a:?} and {b:?}"
-                );
+                assert!((mid[c] as f32 - want).abs() <= 1.0, "{m:?} channel {c}: {mid:?} between {a:?} and {b:?}");
             }
             // Neighbouring samples never jump.
             for i in 0..1000 {
-                let (x, y) = (
-                    m.sample(i as f32 / 1000.0),
-                    m.sample((i + 1) as f32 / 1000.0),
-                );
+                let (x, y) = (m.sample(i as f32 / 1000.0), m.sample((i + 1) as f32 / 1000.0));
                 assert!(close(x, y, 8), "{m:?} jumps at {i}: {x:?} -> {y:?}");
             }
         }
@@ -291,11 +248,7 @@ mod tests {
 
     #[test]
     fn heatmap_colours_follow_error_over_threshold() {
-        let s = HeatmapStyle {
-            map: ColorMap::Viridis,
-            threshold: 0.02,
-            highlight_above: None,
-        };
+        let s = HeatmapStyle { map: ColorMap::Viridis, threshold: 0.02, highlight_above: None };
         let c0 = s.color(0.0);
         let c_half = s.color(0.01);
         let c_full = s.color(0.02);
@@ -305,31 +258,18 @@ mod tests {
         assert_eq!(rgb(c_full), ColorMap::Viridis.sample(1.0));
         // Above T saturates at the top of the map.
         assert_eq!(s.color(0.05), c_full);
-        assert!(
-            luminance(rgb(c_full)) > luminance(rgb(c_half))
-                && luminance(rgb(c_half)) > luminance(rgb(c0))
-        );
+        assert!(luminance(rgb(c_full)) > luminance(rgb(c_half)) && luminance(rgb(c_half)) > luminance(rgb(c0)));
     }
 
     #[test]
     fn highlight_marks_exactly_the_vertices_above_the_fraction() {
-        let s = HeatmapStyle {
-            map: ColorMap::Turbo,
-            threshold: 1.0,
-            highlight_above: Some(0.5),
-        };
+        let s = HeatmapStyle { map: ColorMap::Turbo, threshold: 1.0, highlight_above: Some(0.5) };
         let errs = [0.1, 0.49, 0.5, 0.51, 0.9, 1.0];
         let cols = s.colors(&errs);
-        let flagged: Vec<bool> = cols
-            .iter()
-            .map(|c| [c[0], c[1], c[2]] == HIGHLIGHT)
-            .collect();
+        let flagged: Vec<bool> = cols.iter().map(|c| [c[0], c[1], c[2]] == HIGHLIGHT).collect();
         assert_eq!(flagged, [false, false, false, true, true, true]);
         // The others are dimmed versions of the map.
-        let plain = HeatmapStyle {
-            highlight_above: None,
-            ..s
-        };
+        let plain = HeatmapStyle { highlight_above: None, ..s };
         let p = plain.color(0.1);
         assert!(cols[0][1] < p[1] || p[1] == 0);
         assert!(luminance([cols[0][0], cols[0][1], cols[0][2]]) < luminance([p[0], p[1], p[2]]));

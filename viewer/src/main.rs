@@ -119,11 +119,7 @@ fn main() -> ExitCode {
         persist_window: args.screenshot.is_none(),
         ..Default::default()
     };
-    let r = eframe::run_native(
-        "hymesh-viewer",
-        options,
-        Box::new(move |cc| Ok(Box::new(ViewerApp::new(cc, launch)))),
-    );
+    let r = eframe::run_native("hymesh-viewer", options, Box::new(move |cc| Ok(Box::new(ViewerApp::new(cc, launch)))));
     match r {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -135,10 +131,8 @@ fn main() -> ExitCode {
 
 /// 4 samples per pixel, or 1 when the adapter eframe will most likely get is a CPU one.
 fn auto_msaa() -> u32 {
-    let instance =
-        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-    let adapter =
-        pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()));
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()));
     match adapter.map(|a| a.get_info().device_type) {
         Ok(wgpu::DeviceType::Cpu) => 1,
         _ => MSAA_SAMPLES as u32,
@@ -153,16 +147,10 @@ fn render_headless(args: &Args, out: &std::path::Path) -> Result<(), String> {
     let f = args.frame.unwrap_or(0).min(info.frame_count() - 1);
     let positions = dec.decode_frame(f).map_err(|e| e.to_string())?;
     let normals = hymesh_viewer::mesh::vertex_normals(&positions, &info.triangles);
-    let frame = DecodedFrame {
-        index: f,
-        positions: Arc::new(positions),
-        normals: Arc::new(normals),
-        decode_seconds: 0.0,
-    };
+    let frame =
+        DecodedFrame { index: f, positions: Arc::new(positions), normals: Arc::new(normals), decode_seconds: 0.0 };
     let original = match &args.original {
-        Some(p) => {
-            Some(hymesh::io::read_animation(p, args.mesh.as_deref()).map_err(|e| e.to_string())?)
-        }
+        Some(p) => Some(hymesh::io::read_animation(p, args.mesh.as_deref()).map_err(|e| e.to_string())?),
         None => None,
     };
     let opts = ColorOptions {
@@ -171,18 +159,10 @@ fn render_headless(args: &Args, out: &std::path::Path) -> Result<(), String> {
         highlight: args.highlight.is_some(),
         highlight_fraction: args.highlight.unwrap_or(1.0),
     };
-    let orig_frame = original
-        .as_ref()
-        .and_then(|a| a.frames.get(f))
-        .map(Vec::as_slice);
+    let orig_frame = original.as_ref().and_then(|a| a.frames.get(f)).map(Vec::as_slice);
     let (colors, summary) = frame_colors(&frame.positions, orig_frame, info.threshold(), &opts);
     if let Some(s) = summary {
-        eprintln!(
-            "frame {f}: max error {:.6e}, RMS {:.6e}, T {:.6e}",
-            s.max,
-            s.rms,
-            info.threshold()
-        );
+        eprintln!("frame {f}: max error {:.6e}, RMS {:.6e}, T {:.6e}", s.max, s.rms, info.threshold());
     }
     let scene = scene_frame(&info, 1, &frame, 1, Arc::new(colors));
     let aspect = args.width as f32 / args.height as f32;
@@ -190,16 +170,7 @@ fn render_headless(args: &Args, out: &std::path::Path) -> Result<(), String> {
     let (c, r) = hymesh_viewer::mesh::bounding_sphere(&frame.positions).ok_or("empty frame")?;
     cam.frame(c, r, aspect);
     let h = Headless::new()?;
-    eprintln!(
-        "rendering on {} ({:?})",
-        h.adapter_info.name, h.adapter_info.backend
-    );
-    let img = render(
-        &h,
-        &scene,
-        &ViewParams::from_camera(&cam, aspect, args.wireframe),
-        args.width,
-        args.height,
-    );
+    eprintln!("rendering on {} ({:?})", h.adapter_info.name, h.adapter_info.backend);
+    let img = render(&h, &scene, &ViewParams::from_camera(&cam, aspect, args.wireframe), args.width, args.height);
     img.save_png(out)
 }

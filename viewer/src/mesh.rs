@@ -11,19 +11,13 @@ pub fn vertex_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<[f3
         if a >= positions.len() || b >= positions.len() || c >= positions.len() {
             continue;
         }
-        let (pa, pb, pc) = (
-            Vec3::from(positions[a]),
-            Vec3::from(positions[b]),
-            Vec3::from(positions[c]),
-        );
+        let (pa, pb, pc) = (Vec3::from(positions[a]), Vec3::from(positions[b]), Vec3::from(positions[c]));
         let n = (pb - pa).cross(pc - pa);
         acc[a] += n;
         acc[b] += n;
         acc[c] += n;
     }
-    acc.into_iter()
-        .map(|n| n.try_normalize().unwrap_or(Vec3::Z).to_array())
-        .collect()
+    acc.into_iter().map(|n| n.try_normalize().unwrap_or(Vec3::Z).to_array()).collect()
 }
 
 /// Axis-aligned bounds of the points; `None` for no points.
@@ -58,12 +52,7 @@ mod tests {
 
     #[test]
     fn flat_square_has_z_normals_and_four_plus_one_edges() {
-        let p = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-        ];
+        let p = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
         let t = [[0, 1, 2], [0, 2, 3]];
         for n in vertex_normals(&p, &t) {
             assert!((Vec3::from(n) - Vec3::Z).length() < 1e-6, "{n:?}");
@@ -71,28 +60,17 @@ mod tests {
         // Reversed winding flips them.
         let flipped = vertex_normals(&p, &[[0, 2, 1], [0, 3, 2]]);
         assert!((Vec3::from(flipped[0]) + Vec3::Z).length() < 1e-6);
-        assert_eq!(
-            unique_edges(&t),
-            vec![[0, 1], [0, 2], [0, 3], [1, 2], [2, 3]]
-        );
+        assert_eq!(unique_edges(&t), vec![[0, 1], [0, 2], [0, 3], [1, 2], [2, 3]]);
     }
 
     #[test]
     fn normals_follow_the_geometry_each_frame() {
         // A tetrahedron corner: the normal at the apex of three faces points away from the centre.
-        let p = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, 0.0, 1.0],
-        ];
+        let p = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         let t = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
         let n = vertex_normals(&p, &t);
         let apex = Vec3::from(n[0]);
-        assert!(
-            (apex - Vec3::splat(-1.0).normalize()).length() < 1e-5,
-            "{apex:?}"
-        );
+        assert!((apex - Vec3::splat(-1.0).normalize()).length() < 1e-5, "{apex:?}");
         for v in &n {
             assert!((Vec3::from(*v).length() - 1.0).abs() < 1e-5);
         }
@@ -104,12 +82,7 @@ mod tests {
 
     #[test]
     fn isolated_and_degenerate_vertices_get_a_default() {
-        let p = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [2.0, 0.0, 0.0],
-            [5.0, 5.0, 5.0],
-        ];
+        let p = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [5.0, 5.0, 5.0]];
         let n = vertex_normals(&p, &[[0, 1, 2], [0, 1, 9]]);
         assert_eq!(n, vec![[0.0, 0.0, 1.0]; 4]);
     }

@@ -20,8 +20,7 @@ pub struct Headless {
 impl Headless {
     /// Finds an adapter (any backend; lavapipe counts) and opens a device on it.
     pub fn new() -> Result<Headless, String> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::default(),
             force_fallback_adapter: false,
@@ -36,11 +35,7 @@ impl Headless {
             ..Default::default()
         }))
         .map_err(|e| format!("adapter {} gave no device: {e}", adapter_info.name))?;
-        Ok(Headless {
-            adapter_info,
-            device,
-            queue,
-        })
+        Ok(Headless { adapter_info, device, queue })
     }
 }
 
@@ -55,12 +50,7 @@ pub struct Image {
 impl Image {
     pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
         let i = ((y * self.width + x) * 4) as usize;
-        [
-            self.rgba[i],
-            self.rgba[i + 1],
-            self.rgba[i + 2],
-            self.rgba[i + 3],
-        ]
+        [self.rgba[i], self.rgba[i + 1], self.rgba[i + 2], self.rgba[i + 3]]
     }
 
     /// Writes the image as a PNG file.
@@ -69,31 +59,18 @@ impl Image {
         let mut enc = png::Encoder::new(std::io::BufWriter::new(f), self.width, self.height);
         enc.set_color(png::ColorType::Rgba);
         enc.set_depth(png::BitDepth::Eight);
-        let mut w = enc
-            .write_header()
-            .map_err(|e| format!("{}: {e}", path.display()))?;
-        w.write_image_data(&self.rgba)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut w = enc.write_header().map_err(|e| format!("{}: {e}", path.display()))?;
+        w.write_image_data(&self.rgba).map_err(|e| format!("{}: {e}", path.display()))?;
         w.finish().map_err(|e| format!("{}: {e}", path.display()))
     }
 }
 
 /// Renders `scene` seen through `view` into a `width` × `height` image on the view's background.
-pub fn render(
-    h: &Headless,
-    scene: &SceneFrame,
-    view: &ViewParams,
-    width: u32,
-    height: u32,
-) -> Image {
+pub fn render(h: &Headless, scene: &SceneFrame, view: &ViewParams, width: u32, height: u32) -> Image {
     let (device, queue) = (&h.device, &h.queue);
     let mut renderer = MeshRenderer::new(device, COLOR_FORMAT, SAMPLES);
     renderer.prepare(device, queue, scene, view);
-    let size = wgpu::Extent3d {
-        width,
-        height,
-        depth_or_array_layers: 1,
-    };
+    let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
     let tex = |label, format, samples, usage| {
         device.create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
@@ -112,24 +89,12 @@ pub fn render(
         1,
         wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
     );
-    let msaa = tex(
-        "offscreen msaa",
-        COLOR_FORMAT,
-        SAMPLES,
-        wgpu::TextureUsages::RENDER_ATTACHMENT,
-    );
-    let depth = tex(
-        "offscreen depth",
-        DEPTH_FORMAT,
-        SAMPLES,
-        wgpu::TextureUsages::RENDER_ATTACHMENT,
-    );
+    let msaa = tex("offscreen msaa", COLOR_FORMAT, SAMPLES, wgpu::TextureUsages::RENDER_ATTACHMENT);
+    let depth = tex("offscreen depth", DEPTH_FORMAT, SAMPLES, wgpu::TextureUsages::RENDER_ATTACHMENT);
     let resolved_view = resolved.create_view(&Default::default());
     let msaa_view = msaa.create_view(&Default::default());
     let depth_view = depth.create_view(&Default::default());
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-        label: Some("offscreen"),
-    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("offscreen") });
     {
         let bg = BACKGROUND.map(|c| c as f64 / 255.0);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -138,22 +103,14 @@ pub fn render(
                 view: &msaa_view,
                 resolve_target: Some(&resolved_view),
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: bg[0],
-                        g: bg[1],
-                        b: bg[2],
-                        a: 1.0,
-                    }),
+                    load: wgpu::LoadOp::Clear(wgpu::Color { r: bg[0], g: bg[1], b: bg[2], a: 1.0 }),
                     store: wgpu::StoreOp::Store,
                 },
                 depth_slice: None,
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &depth_view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Discard,
-                }),
+                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
                 stencil_ops: None,
             }),
             timestamp_writes: None,
@@ -163,8 +120,7 @@ pub fn render(
         renderer.paint(&mut pass);
     }
     let row = width * 4;
-    let padded =
-        row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
     let readback = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("offscreen readback"),
         size: (padded * height) as u64,
@@ -175,35 +131,20 @@ pub fn render(
         resolved.as_image_copy(),
         wgpu::TexelCopyBufferInfo {
             buffer: &readback,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(padded),
-                rows_per_image: None,
-            },
+            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: None },
         },
         size,
     );
     queue.submit([encoder.finish()]);
     let slice = readback.slice(..);
     slice.map_async(wgpu::MapMode::Read, |r| r.expect("map readback buffer"));
-    device
-        .poll(wgpu::PollType::Wait {
-            submission_index: None,
-            timeout: None,
-        })
-        .expect("wait for the GPU");
-    let data = slice
-        .get_mapped_range()
-        .expect("read the mapped readback buffer");
+    device.poll(wgpu::PollType::Wait { submission_index: None, timeout: None }).expect("wait for the GPU");
+    let data = slice.get_mapped_range().expect("read the mapped readback buffer");
     let mut rgba = Vec::with_capacity((row * height) as usize);
     for r in data.chunks(padded as usize) {
         rgba.extend_from_slice(&r[..row as usize]);
     }
     drop(data);
     readback.unmap();
-    Image {
-        width,
-        height,
-        rgba,
-    }
+    Image { width, height, rgba }
 }

@@ -24,19 +24,8 @@ pub struct Playback {
 impl Playback {
     /// A paused playhead at frame 0 of `frame_count` frames (at least 1) at `fps`.
     pub fn new(frame_count: usize, fps: f64) -> Self {
-        let fps = if fps.is_finite() && fps > 0.0 {
-            fps
-        } else {
-            30.0
-        };
-        Playback {
-            frame_count: frame_count.max(1),
-            fps,
-            speed: 1.0,
-            playing: false,
-            looping: true,
-            pos: 0.0,
-        }
+        let fps = if fps.is_finite() && fps > 0.0 { fps } else { 30.0 };
+        Playback { frame_count: frame_count.max(1), fps, speed: 1.0, playing: false, looping: true, pos: 0.0 }
     }
 
     pub fn frame_count(&self) -> usize {
@@ -54,11 +43,7 @@ impl Playback {
 
     /// Sets the speed factor, clamped to [`SPEED_RANGE`].
     pub fn set_speed(&mut self, s: f64) {
-        self.speed = if s.is_finite() {
-            s.clamp(SPEED_RANGE.0, SPEED_RANGE.1)
-        } else {
-            1.0
-        };
+        self.speed = if s.is_finite() { s.clamp(SPEED_RANGE.0, SPEED_RANGE.1) } else { 1.0 };
     }
 
     /// Frames shown per second of wall time.
@@ -96,11 +81,7 @@ impl Playback {
         self.playing = false;
         let n = self.frame_count as i64;
         let f = self.frame() as i64 + delta;
-        let f = if self.looping {
-            f.rem_euclid(n)
-        } else {
-            f.clamp(0, n - 1)
-        };
+        let f = if self.looping { f.rem_euclid(n) } else { f.clamp(0, n - 1) };
         self.pos = f as f64;
     }
 
@@ -132,11 +113,7 @@ impl Playback {
 
 /// The last key frame strictly before `frame` (`keys` sorted ascending); `frame` itself when none.
 pub fn prev_key(keys: &[usize], frame: usize) -> usize {
-    keys.iter()
-        .rev()
-        .copied()
-        .find(|&k| k < frame)
-        .unwrap_or(frame)
+    keys.iter().rev().copied().find(|&k| k < frame).unwrap_or(frame)
 }
 
 /// The first key frame strictly after `frame`; `frame` itself when none.

@@ -46,19 +46,10 @@ pub struct ViewParams {
 impl ViewParams {
     /// The view of `camera` for a viewport of aspect `aspect`, lit by a light above and to the
     /// left of the camera that moves with it.
-    pub fn from_camera(
-        camera: &crate::camera::OrbitCamera,
-        aspect: f32,
-        wireframe: bool,
-    ) -> ViewParams {
+    pub fn from_camera(camera: &crate::camera::OrbitCamera, aspect: f32, wireframe: bool) -> ViewParams {
         let (right, up) = camera.right_up();
         let light_dir = (camera.back() * 0.85 + up * 0.4 - right * 0.25).normalize();
-        ViewParams {
-            view_proj: camera.view_proj(aspect),
-            eye: camera.eye(),
-            light_dir,
-            wireframe,
-        }
+        ViewParams { view_proj: camera.view_proj(aspect), eye: camera.eye(), light_dir, wireframe }
     }
 }
 
@@ -97,12 +88,7 @@ pub struct MeshRenderer {
     wireframe: bool,
 }
 
-fn buffer(
-    device: &wgpu::Device,
-    label: &str,
-    contents: &[u8],
-    usage: wgpu::BufferUsages,
-) -> wgpu::Buffer {
+fn buffer(device: &wgpu::Device, label: &str, contents: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
     // Never zero-sized: wgpu rejects binding empty vertex buffers.
     let padded;
     let contents = if contents.is_empty() {
@@ -121,11 +107,7 @@ fn buffer(
 impl MeshRenderer {
     /// Creates the pipelines for render passes with colour format `color_format`, depth format
     /// [`DEPTH_FORMAT`] and `samples` samples per pixel.
-    pub fn new(
-        device: &wgpu::Device,
-        color_format: wgpu::TextureFormat,
-        samples: u32,
-    ) -> MeshRenderer {
+    pub fn new(device: &wgpu::Device, color_format: wgpu::TextureFormat, samples: u32) -> MeshRenderer {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("hymesh-viewer mesh shader"),
             source: wgpu::ShaderSource::Wgsl(include_str!("mesh.wgsl").into()),
@@ -152,10 +134,7 @@ impl MeshRenderer {
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("hymesh-viewer uniforms"),
             layout: &bgl,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform_buf.as_entire_binding(),
-            }],
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniform_buf.as_entire_binding() }],
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("hymesh-viewer"),
@@ -166,16 +145,8 @@ impl MeshRenderer {
             array_stride: 12,
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: match loc {
-                0 => &[wgpu::VertexAttribute {
-                    format: wgpu::VertexFormat::Float32x3,
-                    offset: 0,
-                    shader_location: 0,
-                }],
-                _ => &[wgpu::VertexAttribute {
-                    format: wgpu::VertexFormat::Float32x3,
-                    offset: 0,
-                    shader_location: 1,
-                }],
+                0 => &[wgpu::VertexAttribute { format: wgpu::VertexFormat::Float32x3, offset: 0, shader_location: 0 }],
+                _ => &[wgpu::VertexAttribute { format: wgpu::VertexFormat::Float32x3, offset: 0, shader_location: 1 }],
             },
         };
         let color_layout = wgpu::VertexBufferLayout {
@@ -187,11 +158,7 @@ impl MeshRenderer {
                 shader_location: 2,
             }],
         };
-        let multisample = wgpu::MultisampleState {
-            count: samples.max(1),
-            mask: !0,
-            alpha_to_coverage_enabled: false,
-        };
+        let multisample = wgpu::MultisampleState { count: samples.max(1), mask: !0, alpha_to_coverage_enabled: false };
         let depth = |write: bool| wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
             depth_write_enabled: Some(write),
@@ -206,11 +173,7 @@ impl MeshRenderer {
                 module: &module,
                 entry_point: Some("vs_mesh"),
                 compilation_options: wgpu::PipelineCompilationOptions::default(),
-                buffers: &[
-                    Some(vec3_layout(0)),
-                    Some(vec3_layout(1)),
-                    Some(color_layout),
-                ],
+                buffers: &[Some(vec3_layout(0)), Some(vec3_layout(1)), Some(color_layout)],
             },
             primitive: wgpu::PrimitiveState {
                 topology: wgpu::PrimitiveTopology::TriangleList,
@@ -241,10 +204,7 @@ impl MeshRenderer {
                 compilation_options: wgpu::PipelineCompilationOptions::default(),
                 buffers: &[Some(vec3_layout(0))],
             },
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::LineList,
-                ..Default::default()
-            },
+            primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::LineList, ..Default::default() },
             depth_stencil: Some(depth(false)),
             multisample,
             fragment: Some(wgpu::FragmentState {
@@ -272,13 +232,7 @@ impl MeshRenderer {
     }
 
     /// Uploads the view and whatever of `scene` changed since the last call.
-    pub fn prepare(
-        &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        scene: &SceneFrame,
-        view: &ViewParams,
-    ) {
+    pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &SceneFrame, view: &ViewParams) {
         let u = Uniforms {
             view_proj: view.view_proj.to_cols_array_2d(),
             eye: view.eye.extend(1.0).to_array(),
@@ -295,10 +249,7 @@ impl MeshRenderer {
             self.mesh = None;
             return;
         }
-        let rebuild = self
-            .mesh
-            .as_ref()
-            .is_none_or(|m| m.mesh_id != scene.mesh_id || m.vertex_count != v);
+        let rebuild = self.mesh.as_ref().is_none_or(|m| m.mesh_id != scene.mesh_id || m.vertex_count != v);
         if rebuild {
             let vb = wgpu::BufferUsages::VERTEX;
             self.mesh = Some(GpuMesh {
@@ -318,24 +269,9 @@ impl MeshRenderer {
                 ),
                 edge_count: (scene.edges.len() * 2) as u32,
                 vertex_count: v,
-                position_buf: buffer(
-                    device,
-                    "hymesh-viewer positions",
-                    bytemuck::cast_slice(&scene.positions),
-                    vb,
-                ),
-                normal_buf: buffer(
-                    device,
-                    "hymesh-viewer normals",
-                    bytemuck::cast_slice(&scene.normals),
-                    vb,
-                ),
-                color_buf: buffer(
-                    device,
-                    "hymesh-viewer colours",
-                    bytemuck::cast_slice(&scene.colors),
-                    vb,
-                ),
+                position_buf: buffer(device, "hymesh-viewer positions", bytemuck::cast_slice(&scene.positions), vb),
+                normal_buf: buffer(device, "hymesh-viewer normals", bytemuck::cast_slice(&scene.normals), vb),
+                color_buf: buffer(device, "hymesh-viewer colours", bytemuck::cast_slice(&scene.colors), vb),
                 frame_id: Some(scene.frame_id),
                 color_id: Some(scene.color_id),
             });

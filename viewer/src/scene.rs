@@ -87,12 +87,8 @@ mod tests {
     use super::*;
     use crate::colormap::{HIGHLIGHT, NEUTRAL};
 
-    const OPTS: ColorOptions = ColorOptions {
-        heatmap: true,
-        map: ColorMap::Viridis,
-        highlight: false,
-        highlight_fraction: 0.5,
-    };
+    const OPTS: ColorOptions =
+        ColorOptions { heatmap: true, map: ColorMap::Viridis, highlight: false, highlight_fraction: 0.5 };
 
     #[test]
     fn heatmap_needs_a_matching_original() {
@@ -107,19 +103,9 @@ mod tests {
 
     #[test]
     fn summary_and_colours_reflect_the_errors() {
-        let orig = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [2.0, 0.0, 0.0],
-            [3.0, 0.0, 0.0],
-        ];
+        let orig = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.0, 0.0]];
         // Errors 0, 0.03, 0.06, 0.1 with T = 0.1.
-        let dec = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.03, 0.0],
-            [2.0, 0.0, 0.06],
-            [3.1, 0.0, 0.0],
-        ];
+        let dec = [[0.0, 0.0, 0.0], [1.0, 0.03, 0.0], [2.0, 0.0, 0.06], [3.1, 0.0, 0.0]];
         let (c, s) = frame_colors(&dec, Some(&orig), 0.1, &OPTS);
         let s = s.unwrap();
         assert!((s.max - 0.1).abs() < 1e-6, "{s:?}");
@@ -130,27 +116,11 @@ mod tests {
         assert_eq!(c[0][..3], ColorMap::Viridis.sample(0.0));
         assert_eq!(c[3][..3], ColorMap::Viridis.sample(1.0));
         // Highlighting flags the two above half of T.
-        let (c, _) = frame_colors(
-            &dec,
-            Some(&orig),
-            0.1,
-            &ColorOptions {
-                highlight: true,
-                ..OPTS
-            },
-        );
+        let (c, _) = frame_colors(&dec, Some(&orig), 0.1, &ColorOptions { highlight: true, ..OPTS });
         let flagged: Vec<bool> = c.iter().map(|c| c[..3] == HIGHLIGHT).collect();
         assert_eq!(flagged, [false, false, true, true]);
         // Heatmap off: neutral colours, figures still there.
-        let (c, s) = frame_colors(
-            &dec,
-            Some(&orig),
-            0.1,
-            &ColorOptions {
-                heatmap: false,
-                ..OPTS
-            },
-        );
+        let (c, s) = frame_colors(&dec, Some(&orig), 0.1, &ColorOptions { heatmap: false, ..OPTS });
         assert!(c.iter().all(|c| c[..3] == NEUTRAL) && s.is_some());
     }
 }

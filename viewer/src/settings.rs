@@ -47,10 +47,7 @@ impl Settings {
     /// Reads settings from their RON text (eframe's storage format); defaults for anything missing
     /// or unreadable.
     pub fn from_storage(storage: Option<&dyn eframe::Storage>) -> Settings {
-        storage
-            .and_then(|s| eframe::get_value::<Settings>(s, STORAGE_KEY))
-            .unwrap_or_default()
-            .sanitized()
+        storage.and_then(|s| eframe::get_value::<Settings>(s, STORAGE_KEY)).unwrap_or_default().sanitized()
     }
 
     pub fn save(&self, storage: &mut dyn eframe::Storage) {
@@ -63,10 +60,7 @@ impl Settings {
         if !(self.speed.is_finite() && self.speed > 0.0) {
             self.speed = d.speed;
         }
-        self.speed = self.speed.clamp(
-            crate::playback::SPEED_RANGE.0,
-            crate::playback::SPEED_RANGE.1,
-        );
+        self.speed = self.speed.clamp(crate::playback::SPEED_RANGE.0, crate::playback::SPEED_RANGE.1);
         if !self.highlight_fraction.is_finite() {
             self.highlight_fraction = d.highlight_fraction;
         }
@@ -97,12 +91,7 @@ mod tests {
 
     #[test]
     fn settings_round_trip_through_storage() {
-        let mut s = Settings {
-            speed: 2.5,
-            colormap: ColorMap::Turbo,
-            wireframe: true,
-            ..Default::default()
-        };
+        let mut s = Settings { speed: 2.5, colormap: ColorMap::Turbo, wireframe: true, ..Default::default() };
         s.camera.yaw = 1.25;
         s.camera.distance = 7.0;
         s.last_file = Some("/tmp/a.hym".into());
@@ -111,20 +100,14 @@ mod tests {
         assert!(st.0.contains_key(STORAGE_KEY));
         assert_eq!(Settings::from_storage(Some(&st)), s);
         // Nothing stored: defaults.
-        assert_eq!(
-            Settings::from_storage(Some(&MemStorage::default())),
-            Settings::default()
-        );
+        assert_eq!(Settings::from_storage(Some(&MemStorage::default())), Settings::default());
         assert_eq!(Settings::from_storage(None), Settings::default());
     }
 
     #[test]
     fn missing_and_bad_fields_fall_back_to_defaults() {
         let mut st = MemStorage::default();
-        st.0.insert(
-            STORAGE_KEY.into(),
-            "(speed: 1000.0, colormap: Turbo)".into(),
-        );
+        st.0.insert(STORAGE_KEY.into(), "(speed: 1000.0, colormap: Turbo)".into());
         let s = Settings::from_storage(Some(&st));
         assert_eq!(s.colormap, ColorMap::Turbo);
         assert_eq!(s.speed, crate::playback::SPEED_RANGE.1);

@@ -31,12 +31,7 @@ pub struct StreamInfo {
 impl StreamInfo {
     pub fn from_decoder(dec: &Decoder, path: Option<PathBuf>) -> StreamInfo {
         let frames = dec.frames().to_vec();
-        let keys = frames
-            .iter()
-            .enumerate()
-            .filter(|(_, e)| e.kind == FrameKind::Key)
-            .map(|(i, _)| i)
-            .collect();
+        let keys = frames.iter().enumerate().filter(|(_, e)| e.kind == FrameKind::Key).map(|(i, _)| i).collect();
         let triangles = dec.triangles().to_vec();
         let edges = unique_edges(&triangles);
         StreamInfo {
@@ -95,19 +90,16 @@ impl StreamInfo {
 
     /// Bits per vertex per frame of the whole stream.
     pub fn bits_per_vertex_frame(&self) -> f64 {
-        8.0 * self.stream_len as f64
-            / (self.vertex_count() as f64 * self.frame_count() as f64).max(1.0)
+        8.0 * self.stream_len as f64 / (self.vertex_count() as f64 * self.frame_count() as f64).max(1.0)
     }
 
     /// Frames of each kind: (key, octree, delta).
     pub fn kind_counts(&self) -> (usize, usize, usize) {
-        self.frames
-            .iter()
-            .fold((0, 0, 0), |(k, o, d), e| match e.kind {
-                FrameKind::Key => (k + 1, o, d),
-                FrameKind::Octree => (k, o + 1, d),
-                FrameKind::Delta => (k, o, d + 1),
-            })
+        self.frames.iter().fold((0, 0, 0), |(k, o, d), e| match e.kind {
+            FrameKind::Key => (k + 1, o, d),
+            FrameKind::Octree => (k, o + 1, d),
+            FrameKind::Delta => (k, o, d + 1),
+        })
     }
 }
 
@@ -121,12 +113,7 @@ mod tests {
         let frames: Vec<Vec<[f32; 3]>> = (0..12)
             .map(|f| {
                 let x = f as f32 * 0.05;
-                vec![
-                    [x, 0.0, 0.0],
-                    [x + 1.0, 0.0, 0.0],
-                    [x + 1.0, 1.0, 0.0],
-                    [x, 1.0, 0.3],
-                ]
+                vec![[x, 0.0, 0.0], [x + 1.0, 0.0, 0.0], [x + 1.0, 1.0, 0.0], [x, 1.0, 0.3]]
             })
             .collect();
         let anim = Animation::new(vec![[0, 1, 2], [0, 2, 3]], frames).unwrap();

@@ -33,8 +33,7 @@ pub fn frame_span(f: usize, left: f32, width: f32, frame_count: usize) -> (f32, 
 /// The frame of plot x coordinate `x` (bars are centred on their frame index); `None` outside.
 pub fn frame_at_plot_x(x: f64, frame_count: usize) -> Option<usize> {
     let f = x.round();
-    (x.is_finite() && f >= 0.0 && f < frame_count as f64 && (x - f).abs() <= 0.5)
-        .then_some(f as usize)
+    (x.is_finite() && f >= 0.0 && f < frame_count as f64 && (x - f).abs() <= 0.5).then_some(f as usize)
 }
 
 /// Runs of equal kind: `(first frame, end frame (exclusive), kind)`, to draw the strip with one
@@ -61,11 +60,7 @@ mod tests {
         assert_eq!(frame_at(199.9, 100.0, 400.0, 4), Some(0));
         assert_eq!(frame_at(200.0, 100.0, 400.0, 4), Some(1));
         assert_eq!(frame_at(450.0, 100.0, 400.0, 4), Some(3));
-        assert_eq!(
-            frame_at(500.0, 100.0, 400.0, 4),
-            Some(3),
-            "right edge belongs to the last frame"
-        );
+        assert_eq!(frame_at(500.0, 100.0, 400.0, 4), Some(3), "right edge belongs to the last frame");
         assert_eq!(frame_at(99.0, 100.0, 400.0, 4), None);
         assert_eq!(frame_at(501.0, 100.0, 400.0, 4), None);
         assert_eq!(frame_at(f32::NAN, 100.0, 400.0, 4), None);
@@ -79,11 +74,7 @@ mod tests {
             for f in (0..n).step_by((n / 50).max(1)) {
                 let (a, b) = frame_span(f, 12.0, 997.0, n);
                 assert!(b > a);
-                assert_eq!(
-                    frame_at((a + b) / 2.0, 12.0, 997.0, n),
-                    Some(f),
-                    "n {n} f {f}"
-                );
+                assert_eq!(frame_at((a + b) / 2.0, 12.0, 997.0, n), Some(f), "n {n} f {f}");
             }
         }
     }
@@ -104,16 +95,7 @@ mod tests {
         use FrameKind::*;
         let kinds = [Key, Octree, Octree, Delta, Key, Delta, Delta];
         let runs = kind_runs(&kinds);
-        assert_eq!(
-            runs,
-            vec![
-                (0, 1, Key),
-                (1, 3, Octree),
-                (3, 4, Delta),
-                (4, 5, Key),
-                (5, 7, Delta)
-            ]
-        );
+        assert_eq!(runs, vec![(0, 1, Key), (1, 3, Octree), (3, 4, Delta), (4, 5, Key), (5, 7, Delta)]);
         assert!(kind_runs(&[]).is_empty());
         assert_ne!(kind_color(Key), kind_color(Octree));
         assert_ne!(kind_color(Octree), kind_color(Delta));

@@ -51,10 +51,7 @@ pub struct Window {
 
 impl Default for Window {
     fn default() -> Self {
-        Window {
-            ahead: 24,
-            behind: 4,
-        }
+        Window { ahead: 24, behind: 4 }
     }
 }
 
@@ -65,15 +62,16 @@ pub fn wanted_frames(want: usize, frame_count: usize, looping: bool, w: Window) 
     }
     let want = want.min(frame_count - 1);
     let ahead = w.ahead.min(frame_count - 1);
-    let mut v: Vec<usize> = (0..=ahead)
-        .filter_map(|d| {
-            if looping {
-                Some((want + d) % frame_count)
-            } else {
-                (want + d < frame_count).then_some(want + d)
-            }
-        })
-        .collect();
+    let mut v: Vec<usize> =
+        (0..=ahead)
+            .filter_map(|d| {
+                if looping {
+                    Some((want + d) % frame_count)
+                } else {
+                    (want + d < frame_count).then_some(want + d)
+                }
+            })
+            .collect();
     for d in 1..=w.behind {
         let f = if looping {
             Some((want + frame_count * (d / frame_count + 1) - d) % frame_count)
@@ -132,11 +130,7 @@ impl FrameSource {
             .name("hymesh-decode".into())
             .spawn(move || worker(decoder, s2, notify))
             .expect("spawn decoding thread");
-        FrameSource {
-            shared,
-            frame_count,
-            thread: Some(thread),
-        }
+        FrameSource { shared, frame_count, thread: Some(thread) }
     }
 
     pub fn frame_count(&self) -> usize {
@@ -162,20 +156,11 @@ impl FrameSource {
 
     /// The decoded frame nearest before `frame` (for showing something while it decodes).
     pub fn nearest_before(&self, frame: usize) -> Option<Arc<DecodedFrame>> {
-        lock(&self.shared.0)
-            .cache
-            .range(..=frame)
-            .next_back()
-            .map(|(_, f)| Arc::clone(f))
+        lock(&self.shared.0).cache.range(..=frame).next_back().map(|(_, f)| Arc::clone(f))
     }
 
     /// Requests `frame` and blocks until it is decoded or failed, or `timeout` passes.
-    pub fn wait_for(
-        &self,
-        frame: usize,
-        looping: bool,
-        timeout: Duration,
-    ) -> Result<Arc<DecodedFrame>, String> {
+    pub fn wait_for(&self, frame: usize, looping: bool, timeout: Duration) -> Result<Arc<DecodedFrame>, String> {
         self.request(frame, looping);
         let deadline = Instant::now() + timeout;
         let (m, _) = &*self.shared;
@@ -203,11 +188,7 @@ impl FrameSource {
 
     /// The first decoding error seen, if any: (frame, message).
     pub fn first_error(&self) -> Option<(usize, String)> {
-        lock(&self.shared.0)
-            .errors
-            .iter()
-            .next()
-            .map(|(f, e)| (*f, e.clone()))
+        lock(&self.shared.0).errors.iter().next().map(|(f, e)| (*f, e.clone()))
     }
 
     pub fn stats(&self) -> DecodeStats {
@@ -233,11 +214,7 @@ impl Drop for FrameSource {
     }
 }
 
-fn worker(
-    mut decoder: Decoder,
-    shared: Arc<(Mutex<Shared>, Condvar)>,
-    notify: Box<dyn Fn() + Send>,
-) {
+fn worker(mut decoder: Decoder, shared: Arc<(Mutex<Shared>, Condvar)>, notify: Box<dyn Fn() + Send>) {
     let (m, cv) = &*shared;
     let n = decoder.frame_count();
     let triangles = decoder.triangles().to_vec();
@@ -251,10 +228,7 @@ fn worker(
                 }
                 let wanted = wanted_frames(s.want, n, s.looping, s.window);
                 s.cache.retain(|f, _| wanted.contains(f));
-                if let Some(&f) = wanted
-                    .iter()
-                    .find(|f| !s.cache.contains_key(f) && !s.errors.contains_key(f))
-                {
+                if let Some(&f) = wanted.iter().find(|f| !s.cache.contains_key(f) && !s.errors.contains_key(f)) {
                     break f;
                 }
                 s = cv.wait(s).unwrap_or_else(|e| e.into_inner());
@@ -301,12 +275,7 @@ mod tests {
         let fr: Vec<Vec<[f32; 3]>> = (0..frames)
             .map(|f| {
                 let t = f as f32 * 0.1;
-                vec![
-                    [t.sin(), 0.0, 0.0],
-                    [1.0, t.cos(), 0.0],
-                    [0.0, 1.0, t * 0.1],
-                    [1.0, 1.0, 0.5],
-                ]
+                vec![[t.sin(), 0.0, 0.0], [1.0, t.cos(), 0.0], [0.0, 1.0, t * 0.1], [1.0, 1.0, 0.5]]
             })
             .collect();
         let anim = Animation::new(vec![[0, 1, 2], [1, 3, 2]], fr).unwrap();
@@ -319,10 +288,7 @@ mod tests {
 
     #[test]
     fn window_order_and_wrapping() {
-        let w = Window {
-            ahead: 3,
-            behind: 2,
-        };
+        let w = Window { ahead: 3, behind: 2 };
         assert_eq!(wanted_frames(5, 100, true, w), vec![5, 6, 7, 8, 4, 3]);
         assert_eq!(wanted_frames(98, 100, true, w), vec![98, 99, 0, 1, 97, 96]);
         assert_eq!(wanted_frames(98, 100, false, w), vec![98, 99, 97, 96]);
@@ -338,14 +304,7 @@ mod tests {
     fn worker_decodes_what_the_decoder_decodes_and_keeps_ahead() {
         let (_, bytes) = stream(40, 8);
         let mut reference = Decoder::new(bytes.clone()).unwrap();
-        let src = FrameSource::spawn(
-            Decoder::new(bytes).unwrap(),
-            Window {
-                ahead: 5,
-                behind: 1,
-            },
-            Box::new(|| {}),
-        );
+        let src = FrameSource::spawn(Decoder::new(bytes).unwrap(), Window { ahead: 5, behind: 1 }, Box::new(|| {}));
         // Seeks in any order give the sequential decoder's frames, bit for bit.
         for f in [0usize, 17, 3, 39, 38, 25] {
             let got = src.wait_for(f, false, Duration::from_secs(20)).unwrap();
@@ -357,21 +316,14 @@ mod tests {
         src.wait_for(10, false, Duration::from_secs(20)).unwrap();
         let deadline = Instant::now() + Duration::from_secs(20);
         while (10..=15).any(|f| src.get(f).is_none()) {
-            assert!(
-                Instant::now() < deadline,
-                "cache did not fill ahead: {:?}",
-                src.cached()
-            );
+            assert!(Instant::now() < deadline, "cache did not fill ahead: {:?}", src.cached());
             std::thread::sleep(Duration::from_millis(5));
         }
         // And frames outside the window were evicted.
         let c = src.cached();
         assert!(c.iter().all(|f| (9..=15).contains(f)), "cache holds {c:?}");
         let st = src.stats();
-        assert!(
-            st.frames >= 12 && st.seconds > 0.0 && st.seeks >= 5,
-            "{st:?}"
-        );
+        assert!(st.frames >= 12 && st.seconds > 0.0 && st.seeks >= 5, "{st:?}");
         assert!(src.nearest_before(12).is_some_and(|f| f.index == 12));
     }
 
@@ -382,14 +334,7 @@ mod tests {
         let e = dec.frames()[6];
         // Flip a byte inside frame 6's payload: its checksum fails when it is decoded.
         bytes[e.offset as usize] ^= 0x55;
-        let src = FrameSource::spawn(
-            Decoder::new(bytes).unwrap(),
-            Window {
-                ahead: 2,
-                behind: 0,
-            },
-            Box::new(|| {}),
-        );
+        let src = FrameSource::spawn(Decoder::new(bytes).unwrap(), Window { ahead: 2, behind: 0 }, Box::new(|| {}));
         assert!(src.wait_for(5, false, Duration::from_secs(20)).is_ok());
         let err = src.wait_for(6, false, Duration::from_secs(20)).unwrap_err();
         assert!(err.contains("frame 6") && err.contains("checksum"), "{err}");

@@ -27,10 +27,7 @@ const FRAME: usize = 5;
 fn gpu() -> Option<Headless> {
     match Headless::new() {
         Ok(h) => {
-            eprintln!(
-                "rendering on {} ({:?})",
-                h.adapter_info.name, h.adapter_info.backend
-            );
+            eprintln!("rendering on {} ({:?})", h.adapter_info.name, h.adapter_info.backend);
             Some(h)
         }
         Err(e) => {
@@ -60,11 +57,7 @@ fn sequence() -> Animation {
                 for i in 0..N {
                     let x = -1.0 + 2.0 * i as f32 / (N - 1) as f32;
                     let y = -1.0 + 2.0 * j as f32 / (N - 1) as f32;
-                    fr.push([
-                        x,
-                        y,
-                        0.04 * (3.0 * x + 0.4 * f as f32).sin() * (2.0 * y).cos(),
-                    ]);
+                    fr.push([x, y, 0.04 * (3.0 * x + 0.4 * f as f32).sin() * (2.0 * y).cos()]);
                 }
             }
             fr
@@ -89,39 +82,17 @@ fn setup() -> Setup {
     let enc = Encoder::new(opts).encode(&original).unwrap();
     let dec = Decoder::new(enc.bytes).unwrap();
     let info = StreamInfo::from_decoder(&dec, None);
-    assert_ne!(
-        info.frames[FRAME].kind,
-        hymesh::FrameKind::Key,
-        "the test frame should need a seek from a key frame"
-    );
+    assert_ne!(info.frames[FRAME].kind, hymesh::FrameKind::Key, "the test frame should need a seek from a key frame");
     let source = FrameSource::spawn(dec, Window::default(), Box::new(|| {}));
-    let decoded = source
-        .wait_for(FRAME, true, Duration::from_secs(60))
-        .unwrap();
+    let decoded = source.wait_for(FRAME, true, Duration::from_secs(60)).unwrap();
     // Looking straight at the plane from +Z, framed as the app frames it.
-    let mut camera = OrbitCamera {
-        yaw: 0.0,
-        pitch: 0.0,
-        ..Default::default()
-    };
+    let mut camera = OrbitCamera { yaw: 0.0, pitch: 0.0, ..Default::default() };
     let (c, r) = hymesh_viewer::mesh::bounding_sphere(&decoded.positions).unwrap();
     camera.frame(c, r, W as f32 / H as f32);
-    Setup {
-        info,
-        decoded,
-        original,
-        camera,
-    }
+    Setup { info, decoded, original, camera }
 }
 
-fn draw(
-    h: &Headless,
-    s: &Setup,
-    original: &[[f32; 3]],
-    opts: ColorOptions,
-    wireframe: bool,
-    name: &str,
-) -> Image {
+fn draw(h: &Headless, s: &Setup, original: &[[f32; 3]], opts: ColorOptions, wireframe: bool, name: &str) -> Image {
     let (colors, summary) = frame_colors(&s.decoded.positions, Some(original), T, &opts);
     assert!(summary.is_some());
     let scene = scene_frame(&s.info, 1, &s.decoded, 1, Arc::new(colors));
@@ -169,42 +140,17 @@ fn heatmap_frame_renders_where_and_how_expected() {
     let s = setup();
     // An original whose error field is known exactly: each decoded vertex displaced along Z by
     // error = T · (x + 1) / 2, from 0 on the left edge to T on the right.
-    let known: Vec<[f32; 3]> = s
-        .decoded
-        .positions
-        .iter()
-        .map(|p| [p[0], p[1], p[2] + (T as f32) * (p[0] + 1.0) * 0.5])
-        .collect();
-    let opts = ColorOptions {
-        heatmap: true,
-        map: ColorMap::Viridis,
-        highlight: false,
-        highlight_fraction: 1.0,
-    };
+    let known: Vec<[f32; 3]> =
+        s.decoded.positions.iter().map(|p| [p[0], p[1], p[2] + (T as f32) * (p[0] + 1.0) * 0.5]).collect();
+    let opts = ColorOptions { heatmap: true, map: ColorMap::Viridis, highlight: false, highlight_fraction: 1.0 };
     let img = draw(&h, &s, &known, opts, false, "heatmap-ramp.png");
 
     // The mesh covers the projected bounds of the frame, and nothing outside them.
-    let pts: Vec<(f32, f32)> = s
-        .decoded
-        .positions
-        .iter()
-        .map(|&p| project(&s.camera, p))
-        .collect();
-    let (x0, x1) = pts
-        .iter()
-        .fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
-    let (y0, y1) = pts
-        .iter()
-        .fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
-    assert!(
-        x0 > 5.0 && x1 < W as f32 - 5.0 && y0 > 5.0 && y1 < H as f32 - 5.0,
-        "mesh off screen: {x0} {x1} {y0} {y1}"
-    );
-    assert!(
-        (y1 - y0) > 0.5 * H as f32,
-        "framing leaves the mesh small: {} px tall",
-        y1 - y0
-    );
+    let pts: Vec<(f32, f32)> = s.decoded.positions.iter().map(|&p| project(&s.camera, p)).collect();
+    let (x0, x1) = pts.iter().fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (y0, y1) = pts.iter().fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    assert!(x0 > 5.0 && x1 < W as f32 - 5.0 && y0 > 5.0 && y1 < H as f32 - 5.0, "mesh off screen: {x0} {x1} {y0} {y1}");
+    assert!((y1 - y0) > 0.5 * H as f32, "framing leaves the mesh small: {} px tall", y1 - y0);
     let (mut inside, mut inside_bg, mut outside_fg) = (0, 0, 0);
     for y in 0..H {
         for x in 0..W {
@@ -219,10 +165,7 @@ fn heatmap_frame_renders_where_and_how_expected() {
         }
     }
     assert!(inside > 30_000, "only {inside} pixels inside");
-    assert_eq!(
-        inside_bg, 0,
-        "{inside_bg} background pixels inside the mesh"
-    );
+    assert_eq!(inside_bg, 0, "{inside_bg} background pixels inside the mesh");
     assert_eq!(outside_fg, 0, "{outside_fg} mesh pixels outside its bounds");
 
     // Across the middle row, the colour follows the known error from 0 (left) to T (right).
@@ -240,24 +183,13 @@ fn heatmap_frame_renders_where_and_how_expected() {
         );
         ts.push(t);
     }
-    assert!(
-        ts.windows(2).all(|w| w[1] + 0.02 >= w[0]),
-        "not increasing: {ts:?}"
-    );
+    assert!(ts.windows(2).all(|w| w[1] + 0.02 >= w[0]), "not increasing: {ts:?}");
     // High error is bright yellow-green, low error dark purple.
     let right = img.pixel((x0 + 0.95 * (x1 - x0)) as u32, ym);
     let left = img.pixel((x0 + 0.05 * (x1 - x0)) as u32, ym);
-    assert!(
-        right[1] > 170 && right[2] < 110,
-        "right (high error) {right:?}"
-    );
-    assert!(
-        left[2] > left[1] && left[1] < 60,
-        "left (low error) {left:?}"
-    );
-    assert!(
-        luminance([right[0], right[1], right[2]]) > 5.0 * luminance([left[0], left[1], left[2]])
-    );
+    assert!(right[1] > 170 && right[2] < 110, "right (high error) {right:?}");
+    assert!(left[2] > left[1] && left[1] < 60, "left (low error) {left:?}");
+    assert!(luminance([right[0], right[1], right[2]]) > 5.0 * luminance([left[0], left[1], left[2]]));
 
     // The wireframe overlay darkens the mesh along its edges and leaves the background alone.
     let wired = draw(&h, &s, &known, opts, true, "heatmap-wireframe.png");
@@ -277,18 +209,9 @@ fn heatmap_frame_renders_where_and_how_expected() {
             }
         }
     }
-    assert!(
-        changed * 20 > total,
-        "wireframe darkened only {changed} of {total} mesh pixels"
-    );
-    assert!(
-        changed * 10 < total * 9,
-        "wireframe darkened {changed} of {total}: not an overlay"
-    );
-    assert_eq!(
-        bg_changed, 0,
-        "wireframe drew {bg_changed} pixels off the mesh"
-    );
+    assert!(changed * 20 > total, "wireframe darkened only {changed} of {total} mesh pixels");
+    assert!(changed * 10 < total * 9, "wireframe darkened {changed} of {total}: not an overlay");
+    assert_eq!(bg_changed, 0, "wireframe drew {bg_changed} pixels off the mesh");
 }
 
 #[test]
@@ -300,12 +223,7 @@ fn real_codec_error_is_highlighted_on_the_right_vertices() {
     let (max, _) = hymesh::metrics::frame_errors(original, &s.decoded.positions);
     assert!(max <= T && max > 0.0, "codec error {max} vs T {T}");
     let frac = 0.6f32;
-    let opts = ColorOptions {
-        heatmap: true,
-        map: ColorMap::Turbo,
-        highlight: true,
-        highlight_fraction: frac,
-    };
+    let opts = ColorOptions { heatmap: true, map: ColorMap::Turbo, highlight: true, highlight_fraction: frac };
     let img = draw(&h, &s, original, opts, false, "heatmap-highlight.png");
     let is_magenta = |p: [u8; 4]| p[0] > 150 && p[2] > 150 && (p[1] as i32) < 60;
     let (mut high, mut low) = (0, 0);
@@ -319,21 +237,12 @@ fn real_codec_error_is_highlighted_on_the_right_vertices() {
         let (x, y) = project(&s.camera, s.decoded.positions[v]);
         let px = img.pixel(x as u32, y as u32);
         if t > frac {
-            assert!(
-                is_magenta(px),
-                "vertex {v} (error {t:.2} T) at ({x:.0}, {y:.0}) is {px:?}, not highlighted"
-            );
+            assert!(is_magenta(px), "vertex {v} (error {t:.2} T) at ({x:.0}, {y:.0}) is {px:?}, not highlighted");
             high += 1;
         } else {
-            assert!(
-                !is_magenta(px),
-                "vertex {v} (error {t:.2} T) at ({x:.0}, {y:.0}) is highlighted"
-            );
+            assert!(!is_magenta(px), "vertex {v} (error {t:.2} T) at ({x:.0}, {y:.0}) is highlighted");
             low += 1;
         }
     }
-    assert!(
-        high > 0 && low > 0,
-        "need vertices on both sides of the fraction: {high} above, {low} below"
-    );
+    assert!(high > 0 && low > 0, "need vertices on both sides of the fraction: {high} above, {low} below");
 }
