@@ -180,3 +180,57 @@ fn shared_data_sets_meet_the_bound() {
         assert_eq!(v["ok"], true, "{name}: {v}");
     }
 }
+
+#[test]
+fn batch_encode_parallel_summary_and_skip() {
+    let dir = tempfile::tempdir().unwrap();
+    let (base, tris) = grid(10, 8);
+    let a = common::write_pc2(dir.path(), "bend", &animate(&base, &tris, 6, Motion::Bend, 1.0, 0.0, 1));
+    let b = common::write_pc2(dir.path(), "twist", &animate(&base, &tris, 9, Motion::Twist, 1.0, 0.0, 2));
+    let list = dir.path().join("inputs.txt");
+    std::fs::write(&list, format!("# two inputs\n{}\n\n{}\n", a.display(), root().join("samples/fox-walk").display()))
+        .unwrap();
+    let out = dir.path().join("out");
+    let j: serde_json::Value = serde_json::from_str(&run_ok(
+        hymesh().args(["encode"]).arg(&b).arg("--list").arg(&list).arg("-o").arg(format!("{}/", out.display())).args([
+            "--max-error-pct",
+            "0.5",
+            "--device",
+            "cpu",
+            "--json",
+        ]),
+    ))
+    .unwrap();
+    let rows = j["outputs"].as_array().unwrap();
+    assert_eq!(rows.len(), 3);
+    for name in ["bend", "twist", "fox-walk"] {
+        let hym = out.join(format!("{name}.hym"));
+        assert!(hym.exists(), "{name}.hym missing");
+        let row = rows.iter().find(|r| r["output"].as_str().unwrap().ends_with(&format!("{name}.hym"))).unwrap();
+        assert!(row["measured_max_error"].as_f64().unwrap() <= row["max_error"].as_f64().unwrap());
+        assert_eq!(row["skipped"], false);
+    }
+    // Identical to a single encode of the same input.
+    let single = dir.path().join("single.hym");
+    run_ok(hymesh().arg("encode").arg(&a).arg("-o").arg(&single).args(["--max-error-pct", "0.5", "--device", "cpu"]));
+    assert_eq!(std::fs::read(&single).unwrap(), std::fs::read(out.join("bend.hym")).unwrap());
+    // A rerun skips complete outputs; a bad input is reported, and --keep-going carries on.
+    let bad = dir.path().join("missing.pc2");
+    let o = hymesh()
+        .arg("encode")
+        .arg(&a)
+        .arg(&bad)
+        .arg("-o")
+        .arg(&out)
+        .args(["--max-error-pct", "0.5", "--device", "cpu", "--keep-going", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["outputs"][0]["skipped"], true);
+    assert!(j["failed"][0]["input"].as_str().unwrap().ends_with("missing.pc2"));
+    // Without --keep-going the run fails.
+    let o =
+        hymesh().arg("encode").arg(&bad).arg(&a).arg("-o").arg(&out).args(["--max-error-pct", "0.5"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}

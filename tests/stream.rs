@@ -101,3 +101,20 @@ fn modes_are_recorded() {
         }
     }
 }
+
+#[test]
+fn parallel_and_sequential_encodes_are_identical() {
+    let (base, tris) = grid(16, 12);
+    let anim = animate(&base, &tris, 23, Motion::Twist, 1.0, 0.0, 8);
+    for mode in [Mode::Best, Mode::Hybrid] {
+        let mut o = EncodeOptions::new(Threshold::Percent(0.3));
+        o.keyframe_interval = 5;
+        o.mode = mode;
+        o.device = Device::Cpu;
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let seq = one.install(|| Encoder::new(o.clone()).encode(&anim).unwrap().bytes);
+        let four = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
+        let par = four.install(|| Encoder::new(o.clone()).encode(&anim).unwrap().bytes);
+        assert!(seq == par, "{mode:?}: parallel encode differs from sequential");
+    }
+}
