@@ -125,71 +125,103 @@ fn put_varint(out: &mut Vec<u8>, mut v: u64) {
     out.push(v as u8);
 }
 
-/// Writes a stream piece by piece.
-pub struct Writer {
-    pub out: Vec<u8>,
-    index: Vec<(u32, u64)>,
-    frames: u32,
+/// Serialises the fixed header (magic through header checksum).
+pub fn header_bytes(h: &Header) -> Vec<u8> {
+    let mut out = Vec::with_capacity(16 + HEADER_LEN);
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&VERSION.to_le_bytes());
+    out.extend_from_slice(&(HEADER_LEN as u16).to_le_bytes());
+    let start = out.len();
+    out.extend_from_slice(&h.vertex_count.to_le_bytes());
+    out.extend_from_slice(&h.frame_count.to_le_bytes());
+    out.extend_from_slice(&h.triangle_count.to_le_bytes());
+    out.extend_from_slice(&h.keyframe_interval.to_le_bytes());
+    out.extend_from_slice(&h.max_error.to_le_bytes());
+    out.extend_from_slice(&h.extent.to_le_bytes());
+    for o in h.lattice_origin {
+        out.extend_from_slice(&o.to_le_bytes());
+    }
+    out.extend_from_slice(&h.lattice_unit.to_le_bytes());
+    out.extend_from_slice(&h.lattice_r2.to_le_bytes());
+    out.push(h.mode);
+    out.push(h.frame_rate.is_some() as u8 | ((h.start_frame.is_some() as u8) << 1));
+    out.extend_from_slice(&h.frame_rate.unwrap_or(0.0).to_le_bytes());
+    out.extend_from_slice(&h.start_frame.unwrap_or(0.0).to_le_bytes());
+    debug_assert_eq!(out.len() - start, HEADER_LEN);
+    let c = crc(&out);
+    out.extend_from_slice(&c.to_le_bytes());
+    out
 }
 
-impl Writer {
-    pub fn new(h: &Header, triangles: &[u8]) -> Writer {
-        let mut out = Vec::with_capacity(1 << 16);
-        out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&VERSION.to_le_bytes());
-        out.extend_from_slice(&(HEADER_LEN as u16).to_le_bytes());
-        let start = out.len();
-        out.extend_from_slice(&h.vertex_count.to_le_bytes());
-        out.extend_from_slice(&h.frame_count.to_le_bytes());
-        out.extend_from_slice(&h.triangle_count.to_le_bytes());
-        out.extend_from_slice(&h.keyframe_interval.to_le_bytes());
-        out.extend_from_slice(&h.max_error.to_le_bytes());
-        out.extend_from_slice(&h.extent.to_le_bytes());
-        for o in h.lattice_origin {
-            out.extend_from_slice(&o.to_le_bytes());
-        }
-        out.extend_from_slice(&h.lattice_unit.to_le_bytes());
-        out.extend_from_slice(&h.lattice_r2.to_le_bytes());
-        out.push(h.mode);
-        out.push(h.frame_rate.is_some() as u8 | ((h.start_frame.is_some() as u8) << 1));
-        out.extend_from_slice(&h.frame_rate.unwrap_or(0.0).to_le_bytes());
-        out.extend_from_slice(&h.start_frame.unwrap_or(0.0).to_le_bytes());
-        debug_assert_eq!(out.len() - start, HEADER_LEN);
-        let c = crc(&out);
-        out.extend_from_slice(&c.to_le_bytes());
-        out.extend_from_slice(&(triangles.len() as u32).to_le_bytes());
-        out.extend_from_slice(&crc(triangles).to_le_bytes());
-        out.extend_from_slice(triangles);
-        Writer { out, index: Vec::new(), frames: 0 }
+/// Writes a stream piece by piece into any `Write` (a `Vec<u8>`, a file), tracking offsets for the
+/// index. The frame count may be left open in the header and patched at the end
+/// ([`Writer::finish_patching`]) when the output can seek.
+pub struct Writer<W: std::io::Write> {
+    out: W,
+    pos: u64,
+    header: Header,
+    index: Vec<(u32, u64)>,
+    frames: u32,
+    scratch: Vec<u8>,
+}
+
+impl<W: std::io::Write> Writer<W> {
+    pub fn new(mut out: W, h: &Header, triangles: &[u8]) -> std::io::Result<Writer<W>> {
+        let mut head = header_bytes(h);
+        head.extend_from_slice(&(triangles.len() as u32).to_le_bytes());
+        head.extend_from_slice(&crc(triangles).to_le_bytes());
+        out.write_all(&head)?;
+        out.write_all(triangles)?;
+        let pos = (head.len() + triangles.len()) as u64;
+        Ok(Writer { out, pos, header: h.clone(), index: Vec::new(), frames: 0, scratch: Vec::new() })
     }
 
     /// Appends one frame.
-    pub fn frame(&mut self, kind: FrameKind, payload: &[u8]) {
+    pub fn frame(&mut self, kind: FrameKind, payload: &[u8]) -> std::io::Result<()> {
         if kind == FrameKind::Key {
-            self.index.push((self.frames, self.out.len() as u64));
+            self.index.push((self.frames, self.pos));
         }
-        let at = self.out.len();
-        put_varint(&mut self.out, ((payload.len() as u64) << 2) | kind.to_bits());
-        let c = frame_crc(&self.out[at..], payload);
-        self.out.extend_from_slice(&c.to_le_bytes());
-        self.out.extend_from_slice(payload);
+        self.scratch.clear();
+        put_varint(&mut self.scratch, ((payload.len() as u64) << 2) | kind.to_bits());
+        let c = frame_crc(&self.scratch, payload);
+        self.scratch.extend_from_slice(&c.to_le_bytes());
+        self.out.write_all(&self.scratch)?;
+        self.out.write_all(payload)?;
+        self.pos += (self.scratch.len() + payload.len()) as u64;
         self.frames += 1;
+        Ok(())
     }
 
-    /// Appends the index and trailer; returns the file.
-    pub fn finish(mut self) -> Vec<u8> {
-        let at = self.out.len() as u64;
-        let start = self.out.len();
-        self.out.extend_from_slice(&(self.index.len() as u32).to_le_bytes());
+    /// Appends the index and trailer; returns the output.
+    pub fn finish(mut self) -> std::io::Result<W> {
+        let mut tail = Vec::with_capacity(16 + self.index.len() * 12);
+        tail.extend_from_slice(&(self.index.len() as u32).to_le_bytes());
         for &(f, o) in &self.index {
-            self.out.extend_from_slice(&f.to_le_bytes());
-            self.out.extend_from_slice(&o.to_le_bytes());
+            tail.extend_from_slice(&f.to_le_bytes());
+            tail.extend_from_slice(&o.to_le_bytes());
         }
-        let c = crc(&self.out[start..]);
-        self.out.extend_from_slice(&c.to_le_bytes());
-        self.out.extend_from_slice(&at.to_le_bytes());
-        self.out.extend_from_slice(&TRAILER_MAGIC);
-        self.out
+        let c = crc(&tail);
+        tail.extend_from_slice(&c.to_le_bytes());
+        tail.extend_from_slice(&self.pos.to_le_bytes());
+        tail.extend_from_slice(&TRAILER_MAGIC);
+        self.out.write_all(&tail)?;
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+impl<W: std::io::Write + std::io::Seek> Writer<W> {
+    /// Like [`Writer::finish`], then rewrites the header with the number of frames written.
+    pub fn finish_patching(self) -> std::io::Result<W> {
+        let mut h = self.header.clone();
+        h.frame_count = self.frames;
+        let mut out = self.finish()?;
+        let end = out.stream_position()?;
+        out.seek(std::io::SeekFrom::Start(0))?;
+        out.write_all(&header_bytes(&h))?;
+        out.seek(std::io::SeekFrom::Start(end))?;
+        out.flush()?;
+        Ok(out)
     }
 }
 
@@ -350,7 +382,11 @@ fn parse_frame(c: &mut Cursor<'_>, f: usize, vertex_count: u32) -> Result<FrameE
     let offset = c.pos as u64;
     c.take(len as usize, "frame payload").map_err(|e| with_frame(e, f))?;
     if kind == FrameKind::Key && len * 256 + 1024 < vertex_count as u64 {
-        return Err(Error::corrupt(at, Some(f), format!("key frame of {len} bytes cannot hold {vertex_count} vertices")));
+        return Err(Error::corrupt(
+            at,
+            Some(f),
+            format!("key frame of {len} bytes cannot hold {vertex_count} vertices"),
+        ));
     }
     Ok(FrameEntry { kind, offset, len: len as u32, crc, start: at })
 }
@@ -484,7 +520,11 @@ fn read_index(bytes: &[u8], frames_start: usize, frame_count: u32) -> Result<(Ve
         return Err(bad("index checksum mismatch"));
     }
     let ordered = index.windows(2).all(|w| w[0].0 < w[1].0 && w[0].1 < w[1].1);
-    if index[0] != (0, frames_start as u64) || !ordered || index[n as usize - 1].0 >= frame_count || index[n as usize - 1].1 >= pointer {
+    if index[0] != (0, frames_start as u64)
+        || !ordered
+        || index[n as usize - 1].0 >= frame_count
+        || index[n as usize - 1].1 >= pointer
+    {
         return Err(bad("key-frame index is inconsistent"));
     }
     Ok((index, at))
@@ -532,7 +572,11 @@ pub fn parse_tolerant(bytes: &[u8]) -> Result<(Layout, Recovery)> {
             let r = parse_frame(&mut c, f, v).and_then(|e| {
                 // With an index, the kinds must be the ones it implies.
                 if end_off.is_some() && (e.kind == FrameKind::Key) != (f == first) {
-                    let what = if f == first { "not a key frame, but the index lists it" } else { "a key frame the index does not list" };
+                    let what = if f == first {
+                        "not a key frame, but the index lists it"
+                    } else {
+                        "a key frame the index does not list"
+                    };
                     return Err(Error::corrupt(e.start, Some(f), format!("frame {f} is {what}")));
                 }
                 Ok(e)
@@ -554,7 +598,10 @@ pub fn parse_tolerant(bytes: &[u8]) -> Result<(Layout, Recovery)> {
             rec.damage.push(Damage {
                 offset: c.pos as u64,
                 frame: Some(end - 1),
-                message: format!("frames {first}..{end} end at byte {}, the index puts what follows at byte {e}", c.pos),
+                message: format!(
+                    "frames {first}..{end} end at byte {}, the index puts what follows at byte {e}",
+                    c.pos
+                ),
             });
         }
     }

@@ -114,6 +114,10 @@ pub struct EncodeOptions {
     pub keep_reconstruction: bool,
     /// Octree depth limit.
     pub max_depth: u32,
+    /// The largest coordinate magnitude of any frame. By default [`Encoder`] measures it and
+    /// [`StreamEncoder`] allows frame 0's magnitude plus 64 times its extent; frames beyond a limit
+    /// are rejected. It enters the float32 rounding margin of the bound.
+    pub magnitude_limit: Option<f64>,
 }
 
 impl EncodeOptions {
@@ -125,6 +129,7 @@ impl EncodeOptions {
             device: Device::Auto,
             keep_reconstruction: false,
             max_depth: 16,
+            magnitude_limit: None,
         }
     }
 }
@@ -245,35 +250,25 @@ impl Encoder {
     pub fn encode_with_progress(&self, anim: &Animation, progress: &(dyn Fn(usize) + Sync)) -> Result<Encoded> {
         anim.validate()?;
         let t = self.opts.max_error.resolve(anim)?;
-        let (lo, _) = anim.bounds(0);
-        let mut max_abs = 0f64;
-        for f in &anim.frames {
-            for p in f {
-                for c in p {
-                    max_abs = max_abs.max(c.abs() as f64);
+        let max_abs = anim.frames.iter().map(|f| frame_max_abs(f)).fold(0.0, f64::max);
+        let limit = match self.opts.magnitude_limit {
+            Some(m) => {
+                if let Some((f, _)) = anim.frames.iter().enumerate().find(|(_, fr)| frame_max_abs(fr) > m) {
+                    return Err(beyond_limit(f, m));
                 }
+                m
             }
-        }
-        let lattice = Lattice::new(t, lo.map(f64::from), max_abs)?;
-        let snapped: Vec<Vec<[i32; 3]>> = anim
-            .frames
-            .par_iter()
-            .enumerate()
-            .map(|(f, fr)| {
-                fr.iter()
-                    .map(|&p| lattice.snap(p).ok_or(Error::RangeTooLarge { frame: f, max_error: t }))
-                    .collect::<Result<Vec<_>>>()
-            })
-            .collect::<Result<_>>()?;
-        let v = anim.vertex_count();
-        let adj = Adjacency::new(v, &anim.triangles);
-        let mut tri_enc = RangeEncoder::new();
-        code_triangles(&mut tri_enc, anim.triangles.len(), v, Some(&anim.triangles)).expect("validated triangles");
-        let tri_bytes = tri_enc.finish();
+            None => max_abs,
+        };
+        let setup =
+            Setup::new(&self.opts, t, &anim.triangles, &anim.frames[0], limit, anim.frame_rate, anim.start_frame)?;
+        let lattice = setup.lattice;
+        let snapped: Vec<Vec<[i32; 3]>> =
+            anim.frames.par_iter().enumerate().map(|(f, fr)| setup.snap(f, fr)).collect::<Result<_>>()?;
 
         let mut backend = crate::make_backend(self.opts.device)?;
         let device_name = backend.name();
-        let ctx = Ctx { lattice, adj: &adj, opts: &self.opts };
+        let ctx = Ctx { lattice, adj: &setup.adj, opts: &self.opts };
         let f_count = anim.frame_count();
         let ki = self.opts.keyframe_interval as usize;
         let intervals: Vec<std::ops::Range<usize>> = if ki == 0 {
@@ -307,24 +302,12 @@ impl Encoder {
         };
         let total = t0.elapsed().as_secs_f64();
 
-        let header = Header {
-            vertex_count: v as u32,
-            frame_count: f_count as u32,
-            triangle_count: anim.triangles.len() as u32,
-            keyframe_interval: self.opts.keyframe_interval,
-            max_error: t,
-            extent: anim.largest_extent(),
-            lattice_origin: lattice.origin,
-            lattice_unit: lattice.unit,
-            lattice_r2: lattice.r2,
-            mode: self.opts.mode.code(),
-            frame_rate: anim.frame_rate,
-            start_frame: anim.start_frame,
-        };
-        let mut w = Writer::new(&header, &tri_bytes);
+        let mut header = setup.header.clone();
+        header.frame_count = f_count as u32;
+        let mut w = Writer::new(Vec::with_capacity(1 << 16), &header, &setup.tri_bytes).expect("writing to memory");
         let mut stats = EncodeStats {
             max_error: t,
-            triangle_bytes: tri_bytes.len(),
+            triangle_bytes: setup.tri_bytes.len(),
             device: device_name,
             times,
             coding_seconds: (total - times.fit - times.check - times.transfer).max(0.0),
@@ -332,13 +315,226 @@ impl Encoder {
         };
         let mut recon = self.opts.keep_reconstruction.then(|| Vec::with_capacity(f_count));
         for frame in coded.into_iter().flatten() {
-            w.frame(frame.kind, &frame.payload);
+            w.frame(frame.kind, &frame.payload).expect("writing to memory");
             stats.frames.push(frame.stats);
             if let Some(r) = recon.as_mut() {
                 r.push(frame.rec.iter().map(|&q| lattice.to_f32(q)).collect());
             }
         }
-        Ok(Encoded { bytes: w.finish(), stats, reconstruction: recon })
+        Ok(Encoded { bytes: w.finish().expect("writing to memory"), stats, reconstruction: recon })
+    }
+}
+
+fn frame_max_abs(f: &[[f32; 3]]) -> f64 {
+    f.iter().flatten().fold(0f64, |m, c| m.max(c.abs() as f64))
+}
+
+fn beyond_limit(frame: usize, limit: f64) -> Error {
+    Error::InvalidAnimation(format!(
+        "frame {frame} has coordinates beyond the magnitude limit {limit:e} the stream was started with; \
+         set EncodeOptions::magnitude_limit higher"
+    ))
+}
+
+/// What is fixed before the first frame is coded: the lattice, the mesh adjacency, the coded
+/// triangle list and the header.
+struct Setup {
+    lattice: Lattice,
+    adj: Adjacency,
+    tri_bytes: Vec<u8>,
+    header: Header,
+    t: f64,
+}
+
+impl Setup {
+    /// `magnitude`: the largest coordinate magnitude any frame will have.
+    fn new(
+        opts: &EncodeOptions,
+        t: f64,
+        triangles: &[[u32; 3]],
+        frame0: &[[f32; 3]],
+        magnitude: f64,
+        frame_rate: Option<f32>,
+        start_frame: Option<f32>,
+    ) -> Result<Setup> {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for p in frame0 {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let extent = (0..3).map(|a| hi[a] as f64 - lo[a] as f64).fold(0.0, f64::max);
+        let lattice = Lattice::new(t, lo.map(f64::from), magnitude)?;
+        let v = frame0.len();
+        let adj = Adjacency::new(v, triangles);
+        let mut tri_enc = RangeEncoder::new();
+        code_triangles(&mut tri_enc, triangles.len(), v, Some(triangles)).expect("validated triangles");
+        let header = Header {
+            vertex_count: v as u32,
+            frame_count: 0,
+            triangle_count: triangles.len() as u32,
+            keyframe_interval: opts.keyframe_interval,
+            max_error: t,
+            extent,
+            lattice_origin: lattice.origin,
+            lattice_unit: lattice.unit,
+            lattice_r2: lattice.r2,
+            mode: opts.mode.code(),
+            frame_rate,
+            start_frame,
+        };
+        Ok(Setup { lattice, adj, tri_bytes: tri_enc.finish(), header, t })
+    }
+
+    fn snap(&self, f: usize, frame: &[[f32; 3]]) -> Result<Vec<[i32; 3]>> {
+        frame
+            .iter()
+            .map(|&p| self.lattice.snap(p).ok_or(Error::RangeTooLarge { frame: f, max_error: self.t }))
+            .collect()
+    }
+}
+
+/// Encodes frames one at a time, for exporters that never hold the whole animation: memory stays
+/// bounded by the frames the coder needs (two reconstructed frames; in [`Mode::Hybrid`], one
+/// key-frame interval of input). The output is byte-identical to [`Encoder::encode`] of the same
+/// frames with the same options, provided `EncodeOptions::magnitude_limit` is set (a stream cannot
+/// know the largest coordinate in advance: by default it allows frame 0's magnitude plus 64 times
+/// its extent, and rejects a frame beyond that).
+///
+/// ```
+/// use hymesh::{EncodeOptions, Device, StreamEncoder, Threshold, Decoder};
+/// let tri = vec![[0, 1, 2]];
+/// let frame = |f: usize| vec![[f as f32 * 0.1, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+/// let mut opts = EncodeOptions::new(Threshold::Absolute(0.001));
+/// opts.device = Device::Cpu;
+/// opts.keyframe_interval = 8;
+/// let mut enc = StreamEncoder::new(std::io::Cursor::new(Vec::new()), &tri, &frame(0), opts)?;
+/// for f in 1..20 {
+///     enc.push_frame(&frame(f))?;
+/// }
+/// let (out, _stats) = enc.finish()?;
+/// assert_eq!(Decoder::new(out.into_inner())?.frame_count(), 20);
+/// # Ok::<(), hymesh::Error>(())
+/// ```
+pub struct StreamEncoder<W: std::io::Write + std::io::Seek> {
+    opts: EncodeOptions,
+    setup: Setup,
+    writer: Writer<W>,
+    backend: Box<dyn Backend>,
+    coder: IntervalCoder,
+    /// Hybrid mode: the current interval's snapped frames (coded when it is complete).
+    pending: Vec<Vec<[i32; 3]>>,
+    frame: usize,
+    limit: f64,
+    stats: EncodeStats,
+}
+
+impl<W: std::io::Write + std::io::Seek> StreamEncoder<W> {
+    /// Starts a stream with its triangles and first frame, writing the header to `out`.
+    pub fn new(out: W, triangles: &[[u32; 3]], first_frame: &[[f32; 3]], opts: EncodeOptions) -> Result<Self> {
+        let probe = Animation {
+            triangles: triangles.to_vec(),
+            frames: vec![first_frame.to_vec()],
+            frame_rate: None,
+            start_frame: None,
+        };
+        probe.validate()?;
+        let t = opts.max_error.resolve(&probe)?;
+        let limit = opts.magnitude_limit.unwrap_or_else(|| frame_max_abs(first_frame) + 64.0 * probe.largest_extent());
+        let setup = Setup::new(&opts, t, triangles, first_frame, limit, None, None)?;
+        let writer = Writer::new(out, &setup.header, &setup.tri_bytes).map_err(|e| Error::io("stream output", e))?;
+        let backend = crate::make_backend(opts.device)?;
+        let stats = EncodeStats {
+            max_error: t,
+            triangle_bytes: setup.tri_bytes.len(),
+            device: backend.name(),
+            ..Default::default()
+        };
+        let mut s = StreamEncoder {
+            coder: IntervalCoder::new(opts.mode, false),
+            opts,
+            setup,
+            writer,
+            backend,
+            pending: Vec::new(),
+            frame: 0,
+            limit,
+            stats,
+        };
+        s.push_frame(first_frame)?;
+        Ok(s)
+    }
+
+    /// Codes the next frame (it must have the first frame's vertex count).
+    pub fn push_frame(&mut self, frame: &[[f32; 3]]) -> Result<()> {
+        let v = self.setup.header.vertex_count as usize;
+        if frame.len() != v {
+            return Err(Error::InvalidAnimation(format!(
+                "frame {} has {} vertices, frame 0 has {v}",
+                self.frame,
+                frame.len()
+            )));
+        }
+        if let Some((i, p)) = frame.iter().enumerate().find(|(_, p)| !p.iter().all(|c| c.is_finite())) {
+            return Err(Error::InvalidAnimation(format!(
+                "frame {}, vertex {i}: non-finite coordinate {p:?}",
+                self.frame
+            )));
+        }
+        if frame_max_abs(frame) > self.limit {
+            return Err(beyond_limit(self.frame, self.limit));
+        }
+        if self.frame as u64 >= crate::container::MAX_FRAMES as u64 {
+            return Err(Error::InvalidAnimation(format!("more than {} frames", crate::container::MAX_FRAMES)));
+        }
+        let snapped = self.setup.snap(self.frame, frame)?;
+        let ki = self.opts.keyframe_interval as usize;
+        let key = self.frame == 0 || (ki > 0 && self.frame.is_multiple_of(ki));
+        if self.opts.mode == Mode::Hybrid {
+            if key {
+                self.flush_pending()?;
+            }
+            self.pending.push(snapped);
+        } else {
+            if key {
+                self.coder = IntervalCoder::new(self.opts.mode, false);
+            }
+            let ctx = Ctx { lattice: self.setup.lattice, adj: &self.setup.adj, opts: &self.opts };
+            let c = self.coder.code(&ctx, &snapped, self.backend.as_mut());
+            self.writer.frame(c.kind, &c.payload).map_err(|e| Error::io("stream output", e))?;
+            self.stats.frames.push(c.stats);
+        }
+        self.frame += 1;
+        Ok(())
+    }
+
+    fn flush_pending(&mut self) -> Result<()> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let ctx = Ctx { lattice: self.setup.lattice, adj: &self.setup.adj, opts: &self.opts };
+        let coded = encode_interval(&ctx, &self.pending, self.backend.as_mut(), &|| {});
+        for c in coded {
+            self.writer.frame(c.kind, &c.payload).map_err(|e| Error::io("stream output", e))?;
+            self.stats.frames.push(c.stats);
+        }
+        self.pending.clear();
+        Ok(())
+    }
+
+    /// Frames pushed so far.
+    pub fn frames(&self) -> usize {
+        self.frame
+    }
+
+    /// Codes what is left, writes the index, patches the header; returns the output and the stats.
+    pub fn finish(mut self) -> Result<(W, EncodeStats)> {
+        self.flush_pending()?;
+        self.stats.times = self.backend.times();
+        let out = self.writer.finish_patching().map_err(|e| Error::io("stream output", e))?;
+        Ok((out, self.stats))
     }
 }
 
@@ -391,6 +587,122 @@ fn encode_interval(
     candidates.into_iter().min_by_key(size).unwrap()
 }
 
+/// Codes the frames of one key-frame interval one at a time: the first is a key frame, the others
+/// inter frames predicted from the coder's own reconstruction.
+struct IntervalCoder {
+    mode: Mode,
+    models: Models,
+    prev: Option<Vec<[i32; 3]>>,
+    prev2: Option<Vec<[i32; 3]>>,
+    /// Keep each frame's reconstruction in its [`CodedFrame`].
+    keep: bool,
+}
+
+impl IntervalCoder {
+    fn new(mode: Mode, keep: bool) -> Self {
+        IntervalCoder { mode, models: Models::default(), prev: None, prev2: None, keep }
+    }
+
+    fn code(&mut self, ctx: &Ctx<'_>, orig: &[[i32; 3]], backend: &mut dyn Backend) -> CodedFrame {
+        let step = ctx.lattice.intra_step();
+        let frame = match self.prev.as_ref() {
+            None => {
+                let mut enc = RangeEncoder::new();
+                let idx = intra_quantize(orig, step);
+                let rec = code_intra(&mut enc, ctx.adj, orig.len(), step, Some(&idx), &mut self.models.intra)
+                    .expect("encoder input in range");
+                let payload = enc.finish();
+                CodedFrame {
+                    kind: FrameKind::Key,
+                    stats: FrameStats { kind: Some(FrameKind::Key), bytes: payload.len(), ..Default::default() },
+                    payload,
+                    rec,
+                }
+            }
+            Some(prev) => {
+                let prev = prev.as_slice();
+                backend.begin_frame(prev, orig);
+                backend.begin_frame(prev, orig);
+                let octree = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Octree)
+                    .then(|| best_octree(ctx, prev, orig, &self.models.octree, backend));
+                let delta = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Delta).then(|| {
+                    let (min, range) = delta_range(prev, orig);
+                    let mask = backend.delta_check(prev, orig, min, range, ctx.lattice.r2);
+                    let params = DeltaParams { q: choose_depth(mask), min, range };
+                    let mut m = self.models.delta.clone();
+                    let mut enc = RangeEncoder::new();
+                    let rec = code_delta(&mut enc, prev, Some((orig, params)), &mut m).expect("encoder input in range");
+                    (enc.finish(), rec, m, params.q)
+                });
+                let predict = (self.mode == Mode::Best).then(|| {
+                    let prev2 = self.prev2.as_deref();
+                    let preds: &[u32] = if prev2.is_some() { &[1, 2] } else { &[1] };
+                    preds
+                        .iter()
+                        .map(|&p| {
+                            let mut m = self.models.predict.clone();
+                            let mut enc = RangeEncoder::new();
+                            let e = PredictEnc { orig, r2: ctx.lattice.r2, predictor: p };
+                            let rec = code_predict(&mut enc, prev, prev2, ctx.adj, step, Some(e), &mut m)
+                                .expect("encoder input in range");
+                            (enc.finish(), rec, m, p)
+                        })
+                        .min_by_key(|c| c.0.len())
+                        .unwrap()
+                });
+                let mut stats = FrameStats {
+                    octree_bytes: octree.as_ref().map(|o| o.0.len()),
+                    delta_bytes: delta.as_ref().map(|d| d.0.len()),
+                    predict_bytes: predict.as_ref().map(|d| d.0.len()),
+                    delta_bits: delta.as_ref().map(|d| d.3),
+                    octree_cells: octree.as_ref().map(|o| o.3.cells),
+                    octree_leaves: octree.as_ref().map(|o| o.3.leaves),
+                    octree_residual_leaves: octree.as_ref().map(|o| o.3.residual_leaves),
+                    octree_vec_step: octree.as_ref().map(|o| o.4),
+                    ..Default::default()
+                };
+                let sizes = [
+                    octree.as_ref().map_or(usize::MAX, |o| o.0.len()),
+                    delta.as_ref().map_or(usize::MAX, |d| d.0.len()),
+                    predict.as_ref().map_or(usize::MAX, |p| p.0.len()),
+                ];
+                // Ties go to the earlier coder: the paper's hybrid keeps the octree unless the delta frame
+                // is strictly smaller.
+                let pick = (0..3).min_by_key(|&i| (sizes[i], i)).unwrap();
+                match pick {
+                    0 => {
+                        let (payload, rec, m, _, _) = octree.unwrap();
+                        self.models.octree = m;
+                        stats.kind = Some(FrameKind::Octree);
+                        stats.bytes = payload.len();
+                        CodedFrame { kind: FrameKind::Octree, payload, stats, rec }
+                    }
+                    1 => {
+                        let (payload, rec, m, _) = delta.unwrap();
+                        self.models.delta = m;
+                        stats.kind = Some(FrameKind::Delta);
+                        stats.bytes = payload.len();
+                        CodedFrame { kind: FrameKind::Delta, payload, stats, rec }
+                    }
+                    _ => {
+                        let (payload, rec, m, p) = predict.unwrap();
+                        self.models.predict = m;
+                        stats.kind = Some(FrameKind::Predict);
+                        stats.predictor = Some(p);
+                        stats.bytes = payload.len();
+                        CodedFrame { kind: FrameKind::Predict, payload, stats, rec }
+                    }
+                }
+            }
+        };
+        debug_assert!(frame.rec.iter().zip(orig).all(|(p, o)| crate::lattice::within(*p, *o, ctx.lattice.r2)));
+        let rec = if self.keep { frame.rec.clone() } else { Vec::new() };
+        let CodedFrame { kind, payload, stats, rec: r } = frame;
+        self.prev2 = self.prev.replace(r);
+        CodedFrame { kind, payload, stats, rec }
+    }
+}
+
 fn encode_interval_mode(
     ctx: &Ctx<'_>,
     mode: Mode,
@@ -398,100 +710,15 @@ fn encode_interval_mode(
     backend: &mut dyn Backend,
     tick: &(dyn Fn() + Sync),
 ) -> Vec<CodedFrame> {
-    let mut models = Models::default();
-    let step = ctx.lattice.intra_step();
-    let mut out: Vec<CodedFrame> = Vec::with_capacity(frames.len());
-    // Key frame.
-    let mut enc = RangeEncoder::new();
-    let idx = intra_quantize(&frames[0], step);
-    let rec = code_intra(&mut enc, ctx.adj, frames[0].len(), step, Some(&idx), &mut models.intra)
-        .expect("encoder input in range");
-    let payload = enc.finish();
-    out.push(CodedFrame {
-        kind: FrameKind::Key,
-        stats: FrameStats { kind: Some(FrameKind::Key), bytes: payload.len(), ..Default::default() },
-        payload,
-        rec,
-    });
-    tick();
-    for orig in &frames[1..] {
-        let prev = &out.last().unwrap().rec;
-        backend.begin_frame(prev, orig);
-        let octree = matches!(mode, Mode::Best | Mode::Hybrid | Mode::Octree)
-            .then(|| best_octree(ctx, prev, orig, &models.octree, backend));
-        let delta = matches!(mode, Mode::Best | Mode::Hybrid | Mode::Delta).then(|| {
-            let (min, range) = delta_range(prev, orig);
-            let mask = backend.delta_check(prev, orig, min, range, ctx.lattice.r2);
-            let params = DeltaParams { q: choose_depth(mask), min, range };
-            let mut m = models.delta.clone();
-            let mut enc = RangeEncoder::new();
-            let rec = code_delta(&mut enc, prev, Some((orig, params)), &mut m).expect("encoder input in range");
-            (enc.finish(), rec, m, params.q)
-        });
-        let predict = (mode == Mode::Best).then(|| {
-            let prev2 = (out.len() >= 2).then(|| out[out.len() - 2].rec.as_slice());
-            let preds: &[u32] = if prev2.is_some() { &[1, 2] } else { &[1] };
-            preds
-                .iter()
-                .map(|&p| {
-                    let mut m = models.predict.clone();
-                    let mut enc = RangeEncoder::new();
-                    let e = PredictEnc { orig, r2: ctx.lattice.r2, predictor: p };
-                    let rec = code_predict(&mut enc, prev, prev2, ctx.adj, step, Some(e), &mut m)
-                        .expect("encoder input in range");
-                    (enc.finish(), rec, m, p)
-                })
-                .min_by_key(|c| c.0.len())
-                .unwrap()
-        });
-        let mut stats = FrameStats {
-            octree_bytes: octree.as_ref().map(|o| o.0.len()),
-            delta_bytes: delta.as_ref().map(|d| d.0.len()),
-            predict_bytes: predict.as_ref().map(|d| d.0.len()),
-            delta_bits: delta.as_ref().map(|d| d.3),
-            octree_cells: octree.as_ref().map(|o| o.3.cells),
-            octree_leaves: octree.as_ref().map(|o| o.3.leaves),
-            octree_residual_leaves: octree.as_ref().map(|o| o.3.residual_leaves),
-            octree_vec_step: octree.as_ref().map(|o| o.4),
-            ..Default::default()
-        };
-        let sizes = [
-            octree.as_ref().map_or(usize::MAX, |o| o.0.len()),
-            delta.as_ref().map_or(usize::MAX, |d| d.0.len()),
-            predict.as_ref().map_or(usize::MAX, |p| p.0.len()),
-        ];
-        // Ties go to the earlier coder: the paper's hybrid keeps the octree unless the delta frame
-        // is strictly smaller.
-        let pick = (0..3).min_by_key(|&i| (sizes[i], i)).unwrap();
-        let frame = match pick {
-            0 => {
-                let (payload, rec, m, _, _) = octree.unwrap();
-                models.octree = m;
-                stats.kind = Some(FrameKind::Octree);
-                stats.bytes = payload.len();
-                CodedFrame { kind: FrameKind::Octree, payload, stats, rec }
-            }
-            1 => {
-                let (payload, rec, m, _) = delta.unwrap();
-                models.delta = m;
-                stats.kind = Some(FrameKind::Delta);
-                stats.bytes = payload.len();
-                CodedFrame { kind: FrameKind::Delta, payload, stats, rec }
-            }
-            _ => {
-                let (payload, rec, m, p) = predict.unwrap();
-                models.predict = m;
-                stats.kind = Some(FrameKind::Predict);
-                stats.predictor = Some(p);
-                stats.bytes = payload.len();
-                CodedFrame { kind: FrameKind::Predict, payload, stats, rec }
-            }
-        };
-        debug_assert!(frame.rec.iter().zip(orig).all(|(p, o)| crate::lattice::within(*p, *o, ctx.lattice.r2)));
-        out.push(frame);
-        tick();
-    }
-    out
+    let mut coder = IntervalCoder::new(mode, ctx.opts.keep_reconstruction);
+    frames
+        .iter()
+        .map(|f| {
+            let c = coder.code(ctx, f, backend);
+            tick();
+            c
+        })
+        .collect()
 }
 
 type OctreeTrial = (Vec<u8>, Vec<[i32; 3]>, OctreeModels, OctreeStats, i32);

@@ -32,6 +32,7 @@ mod decoder;
 mod delta;
 mod encoder;
 mod error;
+pub mod gltf;
 #[cfg(feature = "gpu")]
 mod gpu;
 mod intcoder;
@@ -49,7 +50,7 @@ pub use animation::Animation;
 pub use backend::{Backend, CpuBackend, StageTimes};
 pub use container::{Damage, FrameEntry, FrameKind, Header, LostRange};
 pub use decoder::Decoder;
-pub use encoder::{Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameStats, Mode, Threshold};
+pub use encoder::{Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameStats, Mode, StreamEncoder, Threshold};
 pub use error::{Error, Result};
 pub use lattice::{within, Lattice};
 

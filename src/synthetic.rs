@@ -6,8 +6,24 @@ use crate::animation::Animation;
 /// A closed, finely subdivided tube (a cylinder of `rings x segments` vertices, about
 /// `vertices` in all) that bends, twists and carries a travelling wave over `frames` frames.
 pub fn deforming_tube(vertices: usize, frames: usize) -> Animation {
+    let (rings, segments) = tube_shape(vertices);
+    let frames_v = (0..frames.max(1)).map(|f| tube_frame(rings, segments, f as f32 / frames.max(2) as f32)).collect();
+    Animation {
+        triangles: tube_triangles(rings, segments),
+        frames: frames_v,
+        frame_rate: Some(30.0),
+        start_frame: None,
+    }
+}
+
+/// Rings and segments of a tube of about `vertices` vertices.
+pub fn tube_shape(vertices: usize) -> (usize, usize) {
     let rings = ((vertices as f64 / 2.0).sqrt().round() as usize).max(2);
-    let segments = (vertices / rings).max(3);
+    (rings, (vertices / rings).max(3))
+}
+
+/// The triangles of a tube of `rings x segments` vertices.
+pub fn tube_triangles(rings: usize, segments: usize) -> Vec<[u32; 3]> {
     let mut tris = Vec::with_capacity(rings * segments * 2);
     for r in 0..rings - 1 {
         for s in 0..segments {
@@ -19,26 +35,25 @@ pub fn deforming_tube(vertices: usize, frames: usize) -> Animation {
             tris.push([a, d, c]);
         }
     }
-    let frames_v = (0..frames.max(1))
-        .map(|f| {
-            let t = f as f32 / frames.max(2) as f32;
-            let mut fr = Vec::with_capacity(rings * segments);
-            for r in 0..rings {
-                let y = r as f32 / (rings - 1) as f32 * 4.0 - 2.0;
-                let bend = 0.6 * (std::f32::consts::PI * t).sin();
-                let twist = 1.5 * t * y;
-                let wave = 0.08 * (6.0 * y - 9.0 * t).sin();
-                for s in 0..segments {
-                    let th = s as f32 / segments as f32 * std::f32::consts::TAU + twist;
-                    let rad = 0.5 + wave + 0.03 * (5.0 * th).cos();
-                    let (x, z) = (rad * th.cos(), rad * th.sin());
-                    // Bend the tube's axis into an arc.
-                    let (sb, cb) = (bend * y / 2.0).sin_cos();
-                    fr.push([x * cb + y * sb * 0.5 + 0.2 * t, -x * sb + y * cb, z]);
-                }
-            }
-            fr
-        })
-        .collect();
-    Animation { triangles: tris, frames: frames_v, frame_rate: Some(30.0), start_frame: None }
+    tris
+}
+
+/// One frame of the tube at time `t` (0 to 1 over the animation; any value works).
+pub fn tube_frame(rings: usize, segments: usize, t: f32) -> Vec<[f32; 3]> {
+    let mut fr = Vec::with_capacity(rings * segments);
+    for r in 0..rings {
+        let y = r as f32 / (rings - 1) as f32 * 4.0 - 2.0;
+        let bend = 0.6 * (std::f32::consts::PI * t).sin();
+        let twist = 1.5 * t * y;
+        let wave = 0.08 * (6.0 * y - 9.0 * t).sin();
+        for s in 0..segments {
+            let th = s as f32 / segments as f32 * std::f32::consts::TAU + twist;
+            let rad = 0.5 + wave + 0.03 * (5.0 * th).cos();
+            let (x, z) = (rad * th.cos(), rad * th.sin());
+            // Bend the tube's axis into an arc.
+            let (sb, cb) = (bend * y / 2.0).sin_cos();
+            fr.push([x * cb + y * sb * 0.5 + 0.2 * t, -x * sb + y * cb, z]);
+        }
+    }
+    fr
 }
