@@ -30,19 +30,48 @@ pub struct PredictEnc<'a> {
     pub predictor: u32,
 }
 
+/// Context from the decoded neighbours' residuals: their mean absolute residual per coordinate in
+/// quarter steps, `m = floor(4 sum / 3n)`, bucketed (0, 1-2, 3-6, 7-16, more; no neighbours).
+/// Compared without dividing: `m < k` exactly when `4 sum < 3 n k`.
 #[inline]
 fn ctx_of(sum_abs: i64, n: i64) -> usize {
     if n == 0 {
         return CTX - 1;
     }
-    // Mean absolute residual per coordinate of the decoded neighbours, in quarter steps.
-    let m = (4 * sum_abs) / (3 * n);
-    match m {
-        0 => 0,
-        1..=2 => 1,
-        3..=6 => 2,
-        7..=16 => 3,
-        _ => 4,
+    let q = 4 * sum_abs;
+    let u = 3 * n;
+    if q < u {
+        0
+    } else if q < 3 * u {
+        1
+    } else if q < 7 * u {
+        2
+    } else if q < 17 * u {
+        3
+    } else {
+        4
+    }
+}
+
+/// `ceil(2^32 / n)` for n in 1..=64: the mean of up to 64 neighbours without a division.
+const RECIP: [u64; 65] = {
+    let mut t = [0u64; 65];
+    let mut n = 1;
+    while n < 65 {
+        t[n] = (1u64 << 32).div_ceil(n as u64);
+        n += 1;
+    }
+    t
+};
+
+/// The neighbour mean of the predictor, part of the format: `(sum * ceil(2^32/n) + 2^31) >> 32`
+/// for n <= 64 (within one of the rounded mean), `round_div(sum, n)` above.
+#[inline]
+pub fn mean(sum: i64, n: i64) -> i64 {
+    if n <= 64 {
+        ((sum as i128 * RECIP[n as usize] as i128 + (1i128 << 31)) >> 32) as i64
+    } else {
+        round_div(sum, n)
     }
 }
 
@@ -63,10 +92,10 @@ pub fn code_predict<B: BitIo>(
         return Err(format!("unknown predictor {predictor}"));
     }
     let n = prev.len();
-    let mut rec = vec![[0i32; 3]; n];
-    // Per vertex: decoded motion minus its own base velocity, and |residual| sum.
-    let mut excess = vec![[0i32; 3]; n];
-    let mut rabs = vec![0i32; n];
+    let mut rec: Vec<[i32; 3]> = Vec::with_capacity(n);
+    // Per decoded vertex: its motion minus its own base velocity, and its |residual| sum.
+    let mut excess: Vec<[i32; 3]> = Vec::with_capacity(n);
+    let mut rabs: Vec<i32> = Vec::with_capacity(n);
     let vel = |v: usize| -> [i32; 3] {
         match (predictor, prev2) {
             (2, Some(p2)) => [prev[v][0] - p2[v][0], prev[v][1] - p2[v][1], prev[v][2] - p2[v][2]],
@@ -102,7 +131,7 @@ pub fn code_predict<B: BitIo>(
         }
         let mut pred = [0i32; 3];
         for a in 0..3 {
-            let c = if cnt > 0 { round_div(corr[a], cnt) } else { 0 };
+            let c = if cnt > 0 { mean(corr[a], cnt) } else { 0 };
             pred[a] = (prev[v][a] as i64 + base[a] as i64 + c).clamp(-(1 << 29), 1 << 29) as i32;
         }
         let ctx = ctx_of(sabs, cnt);
@@ -139,18 +168,23 @@ pub fn code_predict<B: BitIo>(
             None => [0; 3],
         };
         let mut r = [0i32; 3];
+        let mut q = [0i32; 3];
+        let mut ex = [0i32; 3];
         for a in 0..3 {
             r[a] = models.resid[ctx][a].code(io, want[a]);
             let x = pred[a] as i64 + r[a] as i64 * s;
             if x.abs() > 1 << 29 {
                 return Err(format!("vertex {v}: position out of range"));
             }
-            rec[v][a] = x as i32;
-            excess[v][a] = rec[v][a] - prev[v][a] - base[a];
+            q[a] = x as i32;
+            ex[a] = q[a] - prev[v][a] - base[a];
         }
-        rabs[v] =
+        rec.push(q);
+        excess.push(ex);
+        rabs.push(
             r[0].unsigned_abs().saturating_add(r[1].unsigned_abs()).saturating_add(r[2].unsigned_abs()).min(1 << 20)
-                as i32;
+                as i32,
+        );
     }
     Ok(rec)
 }
