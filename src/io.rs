@@ -123,10 +123,18 @@ pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<Pc2> {
     let (p, s) = (points as usize, samples as usize);
     let mut frames = Vec::with_capacity(s);
     let mut off = 32;
-    for _ in 0..s {
+    for f in 0..s {
         let mut fr = Vec::with_capacity(p);
-        for _ in 0..p {
-            fr.push([f32_at(off), f32_at(off + 4), f32_at(off + 8)]);
+        for i in 0..p {
+            let q = [f32_at(off), f32_at(off + 4), f32_at(off + 8)];
+            // Named here, with the file, rather than later by `Animation::validate`.
+            if !q.iter().all(|c| c.is_finite()) {
+                return Err(Error::bad_input(
+                    path,
+                    format!("frame {f}, point {i} (byte {off}): non-finite coordinate ({}, {}, {})", q[0], q[1], q[2]),
+                ));
+            }
+            fr.push(q);
             off += 12;
         }
         frames.push(fr);
@@ -235,16 +243,24 @@ pub fn read_obj_folder(dir: &Path) -> Result<Animation> {
     let files = obj_folder_files(dir)?;
     let first = read_obj(&files[0])?;
     let mut frames = vec![first.positions];
-    for f in &files[1..] {
+    for (i, f) in files.iter().enumerate().skip(1) {
         let m = read_obj(f)?;
         if m.positions.len() != frames[0].len() {
             return Err(Error::bad_input(
                 f,
-                format!("{} vertices, but {} has {}", m.positions.len(), files[0].display(), frames[0].len()),
+                format!(
+                    "frame {i}: {} vertices, but {} (frame 0) has {}",
+                    m.positions.len(),
+                    files[0].display(),
+                    frames[0].len()
+                ),
             ));
         }
         if m.triangles != first.triangles {
-            return Err(Error::bad_input(f, format!("triangle list differs from {}", files[0].display())));
+            return Err(Error::bad_input(
+                f,
+                format!("frame {i}: triangle list differs from {} (frame 0)", files[0].display()),
+            ));
         }
         frames.push(m.positions);
     }
@@ -293,9 +309,11 @@ pub fn read_animation(input: &Path, mesh: Option<&Path>) -> Result<Animation> {
             let m = read_obj(input)?;
             Ok(Animation { triangles: m.triangles, frames: vec![m.positions], frame_rate: None, start_frame: None })
         }
+        // glTF / GLB: animation 0 (or the rest pose) at the default frame rate; see `crate::gltf`.
+        "gltf" | "glb" => crate::gltf::read_gltf(input, None, crate::gltf::DEFAULT_FPS),
         _ => Err(Error::bad_input(
             input,
-            "unknown input type: expected a .pc2 file, an .obj file or a folder of .obj files",
+            "unknown input type: expected a .pc2 file, an .obj file, a .gltf / .glb file or a folder of .obj files",
         )),
     }
 }
@@ -314,6 +332,26 @@ pub fn write_obj_folder(dir: &Path, anim: &Animation) -> Result<()> {
     for (i, f) in anim.frames.iter().enumerate() {
         let p = dir.join(format!("frame_{i:0digits$}.obj"));
         write_atomic(&p, obj_text(f, &anim.triangles).as_bytes())?;
+    }
+    Ok(())
+}
+
+/// Writes the frames that are present as `dir/frame_NNNN.obj`, numbered by frame as
+/// [`write_obj_folder`] numbers them, for a partly recovered stream: an absent (lost) frame gets no
+/// file, and a `frame_NNNN.obj` already there under a lost frame's name is removed, so the folder
+/// never holds a stale file that looks like the lost frame.
+pub fn write_obj_frames(dir: &Path, triangles: &[[u32; 3]], frames: &[Option<Vec<[f32; 3]>>]) -> Result<()> {
+    fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let digits = (frames.len().max(1) - 1).to_string().len().max(4);
+    for (i, f) in frames.iter().enumerate() {
+        let p = dir.join(format!("frame_{i:0digits$}.obj"));
+        match f {
+            Some(f) => write_atomic(&p, obj_text(f, triangles).as_bytes())?,
+            None => match fs::remove_file(&p) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(Error::io(&p, e)),
+                _ => {}
+            },
+        }
     }
     Ok(())
 }

@@ -68,6 +68,13 @@ struct EncodeArgs {
     /// OBJ with the triangle list, for a .pc2 input (default: NAME.obj beside it).
     #[arg(long)]
     mesh: Option<PathBuf>,
+    /// For .gltf / .glb inputs: the animation to bake, by name or index (default: animation 0; the
+    /// rest pose when the file has none).
+    #[arg(long, value_name = "NAME|INDEX")]
+    animation: Option<String>,
+    /// For .gltf / .glb inputs: frames per second at which the animation is sampled [default: 30].
+    #[arg(long, value_name = "F")]
+    fps: Option<f32>,
     /// Where the data-parallel stages run.
     #[arg(long, value_enum, default_value = "auto")]
     device: DeviceArg,
@@ -662,12 +669,36 @@ fn encode_options(a: &EncodeArgs) -> EncodeOptions {
     opts
 }
 
+/// `--animation` / `--fps` of `encode`: what a glTF input bakes (other inputs ignore them).
+#[derive(Clone, Copy)]
+struct GltfSelect<'a> {
+    animation: Option<&'a str>,
+    fps: f32,
+}
+
+impl<'a> GltfSelect<'a> {
+    fn new(a: &'a EncodeArgs) -> Self {
+        GltfSelect { animation: a.animation.as_deref(), fps: a.fps.unwrap_or(hymesh::gltf::DEFAULT_FPS) }
+    }
+}
+
+/// Reads an encode input: a .gltf / .glb with the chosen animation and frame rate, anything else
+/// through `io::read_animation`.
+fn read_input(input: &Path, mesh: Option<&Path>, gltf: GltfSelect) -> Result<Animation, hymesh::Error> {
+    let ext = input.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    if !input.is_dir() && (ext == "gltf" || ext == "glb") {
+        return hymesh::gltf::read_gltf(input, gltf.animation, gltf.fps);
+    }
+    io::read_animation(input, mesh)
+}
+
 /// Encodes one input into `output`; `progress(frames_done)` as it goes.
 fn encode_one(
     input: &Path,
     mesh: Option<&Path>,
     output: &Path,
     opts: &EncodeOptions,
+    gltf: GltfSelect,
     on_start: &dyn Fn(usize),
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<EncodeRow, hymesh::Error> {
@@ -678,7 +709,7 @@ fn encode_one(
             output.display()
         )));
     }
-    let anim = io::read_animation(input, mesh)?;
+    let anim = read_input(input, mesh, gltf)?;
     on_start(anim.frame_count());
     let t0 = Instant::now();
     let enc = Encoder::new(opts.clone()).encode_with_progress(&anim, progress)?;
@@ -750,9 +781,15 @@ fn cmd_encode(a: EncodeArgs) -> Result<ExitCode, hymesh::Error> {
     if !batch {
         let input = &inputs[0];
         let pb = progress(0, "encoding");
-        let row = encode_one(input, a.mesh.as_deref(), &a.output, &opts, &|n| pb.set_length(n as u64), &|n| {
-            pb.set_position(n as u64)
-        })?;
+        let row = encode_one(
+            input,
+            a.mesh.as_deref(),
+            &a.output,
+            &opts,
+            GltfSelect::new(&a),
+            &|n| pb.set_length(n as u64),
+            &|n| pb.set_position(n as u64),
+        )?;
         pb.finish_and_clear();
         if a.json {
             out!("{}", serde_json::to_string_pretty(&row).unwrap_or_default());
@@ -836,7 +873,7 @@ fn cmd_encode(a: EncodeArgs) -> Result<ExitCode, hymesh::Error> {
                 let done = total.fetch_add(n.saturating_sub(prev), std::sync::atomic::Ordering::Relaxed) + n - prev;
                 pb.set_position(done as u64);
             };
-            match encode_one(input, None, output, &opts, &|n| pb.inc_length(n as u64), &tick) {
+            match encode_one(input, None, output, &opts, GltfSelect::new(&a), &|n| pb.inc_length(n as u64), &tick) {
                 Ok(r) => Some(r),
                 Err(e) => {
                     pb.suspend(|| eprintln!("hymesh: error: {}: {e}", input.display()));

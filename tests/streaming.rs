@@ -112,7 +112,7 @@ fn streaming_memory_is_bounded() {
     eprintln!(
         "encode: {v} vertices x {frames} frames ({} MB raw), output {} KB, peak heap {} KB = {:.1} frames \
          (60 frames: {} KB)",
-        frames * frame_bytes >> 20,
+        (frames * frame_bytes) >> 20,
         bytes.len() >> 10,
         peak >> 10,
         peak as f64 / frame_bytes as f64,
