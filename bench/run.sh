@@ -29,4 +29,18 @@ cargo build --release -p hymesh-bench "${FEATURES[@]}"
 BIN="${CARGO_TARGET_DIR:-target}/release/hymesh-bench"
 "$BIN" --python "$PY" --command-line "bash bench/run.sh${*:+ $*}" "$@"
 "$PY" bench/plot.py bench/out/results.json docs
+
+# Issue 3's throughput table: the GPU path against the CPU path in one run (same files, checked).
+cargo build --release --bin hymesh
+{
+  echo
+  echo "## Encode throughput: GPU path against CPU path"
+  echo
+  echo "Command: \`target/release/hymesh bench ../shared/data/chicken.pc2 ../shared/data/dance.pc2 --generate 1000000 --frames 4 --mode hybrid --devices cpu,gpu\`"
+  echo "(part of \`bash bench/run.sh\`), commit $(git rev-parse --short HEAD), $(nproc) cores of $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)."
+  echo "Each row encodes the whole sequence with \`--mode hybrid\` (the paper's coders, whose fits and checks are the GPU kernels) at 0.5 %;"
+  echo "the GPU row must produce the same bytes as the CPU row or the command fails. Stage seconds are summed over threads on the CPU path."
+  echo
+  target/release/hymesh bench ../shared/data/chicken.pc2 ../shared/data/dance.pc2 --generate 1000000 --frames 4 --mode hybrid --devices cpu,gpu
+} >> BENCHMARKS.md
 echo "run.sh: wrote BENCHMARKS.md and docs/bench-*.png" >&2

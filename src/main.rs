@@ -567,7 +567,22 @@ fn bench(
                 ModeArg::Delta => Mode::Delta,
             };
             let t0 = Instant::now();
-            let enc = Encoder::new(opts).encode(anim)?;
+            let enc = match Encoder::new(opts).encode(anim) {
+                Ok(e) => e,
+                Err(hymesh::Error::Device(why)) => {
+                    if json {
+                        out!("{}", json!({"sequence": name, "device": d, "unavailable": why}));
+                    } else {
+                        out!(
+                            "| {name} | {} x {} | {d}: not available ({why}) | | | | | | | | |",
+                            anim.vertex_count(),
+                            anim.frame_count()
+                        );
+                    }
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
             let wall = t0.elapsed().as_secs_f64();
             if let Some(r) = &reference {
                 if *r != enc.bytes {

@@ -301,12 +301,12 @@ impl Cells for DracoGrid {
 /// Puts a decoder's output for one frame that reorders and merges vertices (Draco: Edgebreaker order,
 /// vertices with identical positions merged) back into the original vertex order.
 ///
-/// The decoded point count must equal the number of distinct original positions, and every distinct
-/// original position gets its own decoded point (a perfect matching, found with augmenting paths)
+/// Every distinct original position gets its own decoded point (a perfect matching, found with augmenting paths)
 /// among those in its grid cell and the 26 around it (a float32 rounding at a cell boundary may put a
 /// point in the next cell). Candidates are first limited to `limit` (the bound): if a matching exists
 /// where every position is within it, that one is used; otherwise any matching over the 27 cells, whose
-/// error the caller then measures and flags.
+/// error the caller then measures and flags. Decoded points left over (Draco splits non-manifold
+/// vertices into copies) must each lie near an original position.
 pub fn match_decoded(
     grid: &impl Cells,
     orig: &[[f32; 3]],
@@ -324,7 +324,7 @@ pub fn match_decoded(
             })
         })
         .collect();
-    if uniq_pos.len() != dec.len() {
+    if dec.len() < uniq_pos.len() {
         return Err(format!("decoder returned {} points for {} distinct positions", dec.len(), uniq_pos.len()));
     }
     let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::with_capacity(dec.len());
@@ -355,6 +355,13 @@ pub fn match_decoded(
         let cand: Vec<Vec<usize>> =
             all.iter().map(|c| c.iter().filter(|x| x.0 <= lim).map(|x| x.1).collect()).collect();
         if let Some(assign) = perfect_matching(&cand, dec.len()) {
+            // Points left over (Draco splits non-manifold vertices into copies) must be copies: each
+            // near some original position.
+            let mut near = vec![false; dec.len()];
+            cand.iter().flatten().for_each(|&i| near[i] = true);
+            if let Some(i) = near.iter().position(|&n| !n) {
+                return Err(format!("decoded point {:?} is near no original position", dec[i]));
+            }
             return Ok(vert_uniq.iter().map(|&u| dec[assign[u]]).collect());
         }
     }

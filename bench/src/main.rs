@@ -486,7 +486,7 @@ fn real_main() -> Result<(), String> {
         }
         for pct in thresholds(&name, cli.quick) {
             let t = Threshold::Percent(pct).resolve(&anim).map_err(|e| e.to_string())?;
-            for mode in [Mode::Hybrid, Mode::Octree, Mode::Delta] {
+            for mode in [Mode::Best, Mode::Hybrid, Mode::Octree, Mode::Delta] {
                 let (m, enc) = run_hymesh(&anim, pct, mode, device)?;
                 let mut row = make_row(&name, &format!("hymesh {}", mode.name()), true, &anim, pct, t, &m);
                 if (enc.stats.max_error - t).abs() > 1e-12 * t {

@@ -112,7 +112,7 @@ pub fn markdown(res: &Results) -> String {
     let _ = writeln!(
         s,
         "Size: hymesh's smallest mode against the smallest peer at each threshold (a peer's stream smaller by X % \
-         means hymesh must shrink by X % of its size to match it). Speed: hymesh hybrid against the fastest peer.\n"
+         means hymesh must shrink by X % of its size to match it). Speed: hymesh best (the default mode) against the fastest peer.\n"
     );
     let mut any_behind = false;
     for sq in &res.sequences {
@@ -161,12 +161,12 @@ pub fn markdown(res: &Results) -> String {
         }
         // Speed at the finest production threshold measured.
         if let Some(&p) = pcts.iter().find(|&&p| PRODUCTION.contains(&p)).or(pcts.first()) {
-            if let Some(h) = row_of(&rows, "hymesh hybrid", p) {
+            if let Some(h) = row_of(&rows, "hymesh best", p) {
                 let peers: Vec<&&Row> = rows.iter().filter(|r| !r.is_hymesh && r.pct == p).collect();
                 if let Some(fe) = peers.iter().max_by(|a, b| a.encode_vfps.total_cmp(&b.encode_vfps)) {
                     let _ = writeln!(
                         s,
-                        "  - speed at {}: hymesh hybrid encodes {} M vertex-frames/s, {} {} ({:.1}x); decodes {} M/s",
+                        "  - speed at {}: hymesh best encodes {} M vertex-frames/s, {} {} ({:.1}x); decodes {} M/s",
                         pct_s(p),
                         mvfs(h.encode_vfps),
                         fe.system,
@@ -229,7 +229,8 @@ pub fn markdown(res: &Results) -> String {
     );
     let _ = writeln!(
         s,
-        "- **hymesh** hybrid / octree / delta: `hymesh::Encoder` in process (key frame 0 only, device `{}`, all {} \
+        "- **hymesh** best (the default: octree, delta and space-time prediction per frame) / hybrid (the paper's) / \
+           octree / delta: `hymesh::Encoder` in process (key frame 0 only, device `{}`, all {} \
            cores through rayon), decoded with `hymesh::Decoder::decode_all`.",
         m.device, m.cores
     );
@@ -250,9 +251,11 @@ pub fn markdown(res: &Results) -> String {
            range covers all frames, `quantization_range` = step x (2^bits - 1): the same grid step). *Connectivity \
            every frame* is the sum of the per-frame streams, as Draco ships; *connectivity once* subtracts from every \
            frame after the first the leading bytes it shares with frame 0's or the previous frame's stream (header \
-           and Edgebreaker connectivity, identical byte for byte). Draco reorders vertices and merges identical \
-           positions: each original position is matched to the decoded point on its own grid cell (every decoded \
-           point used exactly once) before measuring.",
+           and Edgebreaker connectivity, identical byte for byte). Draco reorders vertices, merges identical \
+           positions and splits non-manifold vertices into copies: before measuring, every distinct original \
+           position is given its own decoded point in its grid cell or the 26 around it (a one-to-one matching, \
+           within T where one exists), and every decoded point left over must be near an original position. \
+           Where Draco drops triangles made degenerate by merged vertices, the row's note says so.",
         m.dracopy.as_deref().unwrap_or("not run"),
         m.draco_level
     );
@@ -296,12 +299,13 @@ pub fn markdown(res: &Results) -> String {
             let _ = writeln!(s, "### hymesh beside the paper (compression ratio 12·V·F / bytes)\n");
             let _ = writeln!(
                 s,
-                "| p | hymesh hybrid | paper hybrid (Table {th}) | hymesh delta | paper delta (Table {td}) | hymesh octree | \
+                "| p | hymesh best | hymesh hybrid | paper hybrid (Table {th}) | hymesh delta | paper delta (Table {td}) | hymesh octree | \
                  delta frames in hymesh hybrid | paper (Table V) | delta smaller than octree | worst max err / T |"
             );
-            let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+            let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
             for &p in paper_thresholds(&sq.name) {
-                let (Some(h), Some(d), Some(o)) = (
+                let (Some(b), Some(h), Some(d), Some(o)) = (
+                    row_of(&rows, "hymesh best", p),
                     row_of(&rows, "hymesh hybrid", p),
                     row_of(&rows, "hymesh delta", p),
                     row_of(&rows, "hymesh octree", p),
@@ -309,11 +313,12 @@ pub fn markdown(res: &Results) -> String {
                     continue;
                 };
                 let (pd, ph, pv) = paper_values(&sq.name, p).unwrap_or((0, 0, None));
-                let worst = h.max_over_t.max(d.max_over_t).max(o.max_over_t);
+                let worst = b.max_over_t.max(h.max_over_t).max(d.max_over_t).max(o.max_over_t);
                 let _ = writeln!(
                     s,
-                    "| {} | {:.1} | {ph} | {:.1} | {pd} | {:.1} | {:.0} % | {} | {:.0} % of inter frames | {:.4}{} |",
+                    "| {} | {:.1} | {:.1} | {ph} | {:.1} | {pd} | {:.1} | {:.0} % | {} | {:.0} % of inter frames | {:.4}{} |",
                     pct_s(p),
+                    b.ratio,
                     h.ratio,
                     d.ratio,
                     o.ratio,
