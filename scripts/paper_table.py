@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Regenerates the README's results table: compression ratio of --mode delta, octree and hybrid on
+"""Regenerates the README's results table: compression ratio of --mode delta, octree, hybrid and best on
 chicken and dance at the paper's thresholds, every file checked by `hymesh verify`.
 
 Usage: python3 scripts/paper_table.py [--bin target/release/hymesh] [--data ../shared/data]
@@ -25,7 +25,7 @@ def main():
         for name, (pcts, paper) in PAPER.items():
             src = os.path.join(a.data, name + ".pc2")
             res = {}
-            for mode in ["delta", "octree", "hybrid"]:
+            for mode in ["delta", "octree", "hybrid", "best"]:
                 for p in pcts:
                     hym = os.path.join(tmp, f"{name}-{mode}-{p}.hym")
                     subprocess.run([a.bin, "encode", src, "-o", hym, "--max-error-pct", str(p), "--mode", mode,
@@ -40,7 +40,7 @@ def main():
                        f"in brackets: positions only, the paper's definition)\n")
             out.append("| p | " + " | ".join(f"{p} %" for p in pcts) + " |")
             out.append("|---|" + "---:|" * len(pcts))
-            for mode in ["delta", "octree", "hybrid"]:
+            for mode in ["delta", "octree", "hybrid", "best"]:
                 cells = []
                 for p in pcts:
                     j, _ = res[(mode, p)]

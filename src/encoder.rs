@@ -622,34 +622,53 @@ impl IntervalCoder {
             Some(prev) => {
                 let prev = prev.as_slice();
                 backend.begin_frame(prev, orig);
-                backend.begin_frame(prev, orig);
-                let octree = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Octree)
-                    .then(|| best_octree(ctx, prev, orig, &self.models.octree, backend));
-                let delta = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Delta).then(|| {
+                let models = &self.models;
+                let prev2 = self.prev2.as_deref();
+                let run_octree = |b: &mut dyn Backend| best_octree(ctx, prev, orig, &models.octree, b);
+                let run_delta = |b: &mut dyn Backend| {
                     let (min, range) = delta_range(prev, orig);
-                    let mask = backend.delta_check(prev, orig, min, range, ctx.lattice.r2);
+                    let mask = b.delta_check(prev, orig, min, range, ctx.lattice.r2);
                     let params = DeltaParams { q: choose_depth(mask), min, range };
-                    let mut m = self.models.delta.clone();
+                    let mut m = models.delta.clone();
                     let mut enc = RangeEncoder::new();
                     let rec = code_delta(&mut enc, prev, Some((orig, params)), &mut m).expect("encoder input in range");
                     (enc.finish(), rec, m, params.q)
-                });
-                let predict = (self.mode == Mode::Best).then(|| {
-                    let prev2 = self.prev2.as_deref();
+                };
+                let run_predict = || {
                     let preds: &[u32] = if prev2.is_some() { &[1, 2] } else { &[1] };
                     preds
-                        .iter()
+                        .par_iter()
                         .map(|&p| {
-                            let mut m = self.models.predict.clone();
+                            let mut m = models.predict.clone();
                             let mut enc = RangeEncoder::new();
                             let e = PredictEnc { orig, r2: ctx.lattice.r2, predictor: p };
                             let rec = code_predict(&mut enc, prev, prev2, ctx.adj, step, Some(e), &mut m)
                                 .expect("encoder input in range");
                             (enc.finish(), rec, m, p)
                         })
+                        .collect::<Vec<_>>()
+                        .into_iter()
                         .min_by_key(|c| c.0.len())
                         .unwrap()
-                });
+                };
+                let want_octree = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Octree);
+                let want_delta = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Delta);
+                let want_predict = self.mode == Mode::Best;
+                // On the CPU the candidates run in parallel (each with its own backend); the choice
+                // among them does not depend on it.
+                let (octree, (delta, predict)) = if backend.name() == "cpu" {
+                    let (mut b1, mut b2) = (CpuBackend::default(), CpuBackend::default());
+                    let r = rayon::join(
+                        || want_octree.then(|| run_octree(&mut b1)),
+                        || (want_delta.then(|| run_delta(&mut b2)), want_predict.then(run_predict)),
+                    );
+                    backend.add_times(b1.times());
+                    backend.add_times(b2.times());
+                    r
+                } else {
+                    let o = want_octree.then(|| run_octree(backend));
+                    (o, (want_delta.then(|| run_delta(backend)), want_predict.then(run_predict)))
+                };
                 let mut stats = FrameStats {
                     octree_bytes: octree.as_ref().map(|o| o.0.len()),
                     delta_bytes: delta.as_ref().map(|d| d.0.len()),
