@@ -14,6 +14,7 @@ use crate::connectivity::code_triangles;
 use crate::container::{FrameKind, Header, Writer};
 use crate::delta::{choose_depth, code_delta, delta_range, DeltaModels, DeltaParams};
 use crate::error::{Error, Result};
+use crate::field::MAX_LEVEL as FIELD_LEVELS;
 use crate::intra::{code_intra, intra_quantize, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
@@ -635,16 +636,19 @@ impl IntervalCoder {
                     (enc.finish(), rec, m, params.q)
                 };
                 let run_predict = || {
-                    let preds: &[u32] = if prev2.is_some() { &[1, 2] } else { &[1] };
+                    // Predictor x field level, all tried (in parallel on the CPU).
+                    let preds: Vec<(u32, u32)> = (if prev2.is_some() { 1..=2 } else { 1..=1 })
+                        .flat_map(|p| (0..=FIELD_LEVELS).map(move |f| (p, f)))
+                        .collect();
                     preds
                         .par_iter()
-                        .map(|&p| {
+                        .map(|&(p, field)| {
                             let mut m = models.predict.clone();
                             let mut enc = RangeEncoder::new();
-                            let e = PredictEnc { orig, r2: ctx.lattice.r2, predictor: p };
+                            let e = PredictEnc { orig, r2: ctx.lattice.r2, predictor: p, field };
                             let rec = code_predict(&mut enc, prev, prev2, ctx.adj, step, Some(e), &mut m)
                                 .expect("encoder input in range");
-                            (enc.finish(), rec, m, p)
+                            (enc.finish(), rec, m, p + 4 * field)
                         })
                         .collect::<Vec<_>>()
                         .into_iter()

@@ -32,6 +32,7 @@ mod decoder;
 mod delta;
 mod encoder;
 mod error;
+mod field;
 pub mod gltf;
 #[cfg(feature = "gpu")]
 mod gpu;

@@ -9,6 +9,7 @@
 //! context is the size of the neighbours' residuals.
 
 use crate::animation::Adjacency;
+use crate::field::{code_field, FieldModels};
 use crate::intcoder::IntModel;
 use crate::lattice::{round_div, within};
 use crate::rangecoder::BitIo;
@@ -21,6 +22,7 @@ const CTX: usize = 6;
 #[derive(Clone, Debug, Default)]
 pub struct PredictModels {
     resid: [[IntModel; 3]; CTX],
+    field: FieldModels,
 }
 
 /// Encoder-side inputs of one predictive frame.
@@ -28,6 +30,8 @@ pub struct PredictEnc<'a> {
     pub orig: &'a [[i32; 3]],
     pub r2: u32,
     pub predictor: u32,
+    /// Level of the smooth motion field added to the base (0: none; `field.rs`).
+    pub field: u32,
 }
 
 /// Context from the decoded neighbours' residuals: their mean absolute residual per coordinate in
@@ -91,16 +95,29 @@ pub fn code_predict<B: BitIo>(
     if predictor >= PREDICTORS {
         return Err(format!("unknown predictor {predictor}"));
     }
+    let level = io.bits(enc.as_ref().map_or(0, |e| e.field), 2);
+    let field = if level > 0 {
+        Some(code_field(io, prev, level, step, enc.as_ref().map(|e| e.orig), &mut models.field)?)
+    } else {
+        None
+    };
     let n = prev.len();
     let mut rec: Vec<[i32; 3]> = Vec::with_capacity(n);
     // Per decoded vertex: its motion minus its own base velocity, and its |residual| sum.
     let mut excess: Vec<[i32; 3]> = Vec::with_capacity(n);
     let mut rabs: Vec<i32> = Vec::with_capacity(n);
     let vel = |v: usize| -> [i32; 3] {
-        match (predictor, prev2) {
+        let mut b = match (predictor, prev2) {
             (2, Some(p2)) => [prev[v][0] - p2[v][0], prev[v][1] - p2[v][1], prev[v][2] - p2[v][2]],
             _ => [0; 3],
+        };
+        if let Some(f) = field.as_ref() {
+            let m = f.motion(prev[v]);
+            for a in 0..3 {
+                b[a] += m[a];
+            }
         }
+        b
     };
     let s = step as i64;
     for v in 0..n {

@@ -1,0 +1,198 @@
+//! A smooth motion field for the predictive coder: vectors on a regular grid of `(m+1)^3` nodes over
+//! the root cube of the previous frame (`m = 2^(level-1)` cells per axis, corners shared between
+//! neighbouring cells), least-squares fit to the frame's motion and trilinearly interpolated in
+//! exact integers. It carries the smooth, large-scale part of the motion (rotations, bends), so the
+//! neighbour-based prediction only has to carry what is local.
+
+use crate::intcoder::IntModel;
+use crate::kernels::{local_coords, trilerp, CellGeom, FRAC_ONE};
+use crate::octree::{root_cell, MAX_VECTOR};
+use crate::rangecoder::BitIo;
+
+/// Largest field level; part of the format (level 0: no field).
+pub const MAX_LEVEL: u32 = 3;
+
+/// Adaptive contexts of the field's vectors.
+#[derive(Clone, Debug, Default)]
+pub struct FieldModels {
+    first: [IntModel; 3],
+    diff: [IntModel; 3],
+}
+
+/// A decoded motion field.
+pub struct Field {
+    /// log2 of cells per axis.
+    l: u32,
+    root: CellGeom,
+    /// Node vectors in lattice units, x fastest.
+    nodes: Vec<[i32; 3]>,
+}
+
+fn shape(prev: &[[i32; 3]], level: u32) -> (CellGeom, u32) {
+    let root = root_cell(prev);
+    (root, (level - 1).min(root.h))
+}
+
+impl Field {
+    fn m(&self) -> usize {
+        1 << self.l
+    }
+
+    /// The cell of `p` and `p`'s local coordinates in it (1/256ths).
+    #[inline]
+    fn locate(&self, p: [i32; 3]) -> ([usize; 3], [i32; 3]) {
+        let ch = self.root.h - self.l;
+        let mut c = [0usize; 3];
+        let mut o = [0i32; 3];
+        for a in 0..3 {
+            let off = p[a] - self.root.origin[a];
+            c[a] = ((off >> ch) as usize).min(self.m() - 1);
+            o[a] = self.root.origin[a] + ((c[a] as i32) << ch);
+        }
+        let cell = CellGeom { origin: o, h: ch, start: 0, len: 0, _pad: [0; 2] };
+        (c, local_coords(p, &cell))
+    }
+
+    #[inline]
+    fn node(&self, i: usize, j: usize, k: usize) -> usize {
+        let n = self.m() + 1;
+        (k * n + j) * n + i
+    }
+
+    /// The field's motion at previous-frame position `p` (lattice units).
+    #[inline]
+    pub fn motion(&self, p: [i32; 3]) -> [i32; 3] {
+        let (c, u) = self.locate(p);
+        let corners: [[i32; 3]; 8] = std::array::from_fn(|k| {
+            self.nodes[self.node(c[0] + (k & 1), c[1] + ((k >> 1) & 1), c[2] + ((k >> 2) & 1))]
+        });
+        trilerp(&corners, u)
+    }
+}
+
+/// Least-squares node vectors (lattice units, f64) of a level-`level` field over `prev -> orig`,
+/// regularised toward the mean motion like the octree fit. CPU only, a fixed sequence of f64
+/// operations: canonical.
+fn fit(prev: &[[i32; 3]], orig: &[[i32; 3]], level: u32) -> Vec<[f64; 3]> {
+    let (root, l) = shape(prev, level);
+    let probe = Field { l, root, nodes: Vec::new() };
+    let n = probe.m() + 1;
+    let g = n * n * n;
+    let mut a = vec![0f64; g * g];
+    let mut b = vec![[0f64; 3]; g];
+    let mut mean = [0f64; 3];
+    for (p, o) in prev.iter().zip(orig) {
+        let (c, u) = probe.locate(*p);
+        let d = [0, 1, 2].map(|x| (o[x] as f64) - (p[x] as f64));
+        let mut idx = [0usize; 8];
+        let mut w = [0f64; 8];
+        for k in 0..8 {
+            idx[k] = probe.node(c[0] + (k & 1), c[1] + ((k >> 1) & 1), c[2] + ((k >> 2) & 1));
+            let mut wk = 1f64;
+            for x in 0..3 {
+                let f = if (k >> x) & 1 == 1 { u[x] } else { FRAC_ONE - u[x] };
+                wk *= f as f64 / FRAC_ONE as f64;
+            }
+            w[k] = wk;
+        }
+        for j in 0..8 {
+            for k in 0..8 {
+                a[idx[j] * g + idx[k]] += w[j] * w[k];
+            }
+            for x in 0..3 {
+                b[idx[j]][x] += w[j] * d[x];
+            }
+        }
+        for x in 0..3 {
+            mean[x] += d[x];
+        }
+    }
+    let cnt = prev.len().max(1) as f64;
+    let mean = mean.map(|m| m / cnt);
+    let trace: f64 = (0..g).map(|i| a[i * g + i]).sum();
+    let lambda = 1e-3 * trace / g as f64 + 1e-9;
+    for i in 0..g {
+        a[i * g + i] += lambda;
+        for x in 0..3 {
+            b[i][x] += lambda * mean[x];
+        }
+    }
+    // Cholesky in place (lower triangle).
+    for i in 0..g {
+        for j in 0..=i {
+            let mut s = a[i * g + j];
+            for k in 0..j {
+                s -= a[i * g + k] * a[j * g + k];
+            }
+            if i == j {
+                if s <= 0.0 {
+                    return vec![mean; g];
+                }
+                a[i * g + i] = s.sqrt();
+            } else {
+                a[i * g + j] = s / a[j * g + j];
+            }
+        }
+    }
+    let mut m = vec![[0f64; 3]; g];
+    for x in 0..3 {
+        let mut y = vec![0f64; g];
+        for i in 0..g {
+            let mut s = b[i][x];
+            for k in 0..i {
+                s -= a[i * g + k] * y[k];
+            }
+            y[i] = s / a[i * g + i];
+        }
+        for i in (0..g).rev() {
+            let mut s = y[i];
+            for k in i + 1..g {
+                s -= a[k * g + i] * m[k][x];
+            }
+            m[i][x] = s / a[i * g + i];
+        }
+    }
+    m
+}
+
+/// Codes a level-`level` field (level >= 1) with vectors quantized to `step`; returns it.
+/// Encoder: pass the frame's snapped originals. Decoder: `None`.
+pub fn code_field<B: BitIo>(
+    io: &mut B,
+    prev: &[[i32; 3]],
+    level: u32,
+    step: i32,
+    orig: Option<&[[i32; 3]]>,
+    models: &mut FieldModels,
+) -> Result<Field, String> {
+    let (root, l) = shape(prev, level);
+    let n = (1usize << l) + 1;
+    let g = n * n * n;
+    let q: Vec<[i32; 3]> = match orig {
+        Some(o) => {
+            let lim = (MAX_VECTOR / step) as f64;
+            fit(prev, o, level).iter().map(|v| v.map(|x| (x / step as f64).round().clamp(-lim, lim) as i32)).collect()
+        }
+        None => vec![[0; 3]; g],
+    };
+    let lim = (MAX_VECTOR / step) as i64;
+    let mut nodes = Vec::with_capacity(g);
+    let mut last = [0i64; 3];
+    for (i, want) in q.iter().enumerate() {
+        let mut v = [0i32; 3];
+        for a in 0..3 {
+            let x = if i == 0 {
+                models.first[a].code(io, want[a]) as i64
+            } else {
+                last[a] + models.diff[a].code(io, (want[a] as i64 - last[a]) as i32) as i64
+            };
+            if x.abs() > lim {
+                return Err(format!("field vector {x} out of range"));
+            }
+            last[a] = x;
+            v[a] = (x * step as i64) as i32;
+        }
+        nodes.push(v);
+    }
+    Ok(Field { l, root, nodes })
+}
