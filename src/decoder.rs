@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::intra::{code_intra, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, OctreeModels};
-use crate::predict::{code_predict, PredictModels};
+use crate::predict::{code_predict, code_twins, PredictModels};
 use crate::rangecoder::RangeDecoder;
 
 struct State {
@@ -201,11 +201,11 @@ impl Decoder {
                 let step = self.lattice.intra_step();
                 code_intra(&mut rd, &self.adj, v, step, None, &mut intra).map(|rec| State {
                     next: f + 1,
+                    predict: PredictModels::with_twins(code_twins(&mut rd, &rec, None)),
                     prev: rec,
                     prev2: None,
                     octree: OctreeModels::default(),
                     delta: DeltaModels::default(),
-                    predict: PredictModels::default(),
                 })
             }
             kind => {
@@ -263,6 +263,7 @@ impl Decoder {
     /// assert!(frames[4..].iter().all(Option::is_some)); // resumed at key frame 4
     /// # Ok::<(), hymesh::Error>(())
     /// ```
+    #[allow(clippy::type_complexity)] // spelled out, it reads best in the docs
     pub fn decode_all_keep_going(&mut self) -> (Vec<Option<Vec<[f32; 3]>>>, Vec<LostRange>) {
         let n = self.frame_count();
         let mut frames: Vec<Option<Vec<[f32; 3]>>> = Vec::with_capacity(n.min(1 << 16));

@@ -18,7 +18,7 @@ use crate::field::MAX_LEVEL as FIELD_LEVELS;
 use crate::intra::{code_intra, intra_quantize, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
-use crate::predict::{code_predict, PredictEnc, PredictModels};
+use crate::predict::{code_predict, code_twins, PredictEnc, PredictModels};
 use crate::rangecoder::RangeEncoder;
 
 /// The guaranteed maximum error, as users state it.
@@ -612,6 +612,7 @@ impl IntervalCoder {
                 let idx = intra_quantize(orig, step);
                 let rec = code_intra(&mut enc, ctx.adj, orig.len(), step, Some(&idx), &mut self.models.intra)
                     .expect("encoder input in range");
+                self.models.predict = PredictModels::with_twins(code_twins(&mut enc, &rec, Some(orig)));
                 let payload = enc.finish();
                 CodedFrame {
                     kind: FrameKind::Key,

@@ -23,6 +23,41 @@ const CTX: usize = 6;
 pub struct PredictModels {
     resid: [[IntModel; 3]; CTX],
     field: FieldModels,
+    /// Per vertex, the first vertex before it at the same place in the key frame (`u32::MAX`: none).
+    /// Vertices split by normals or UV seams move together; a twin predicts from its first copy.
+    twin: std::sync::Arc<Vec<u32>>,
+}
+
+impl PredictModels {
+    /// Fresh models for the interval that starts with a key frame whose reconstruction is `key`, and
+    /// the key frame's twin flags (coded right after it, `code_twins`).
+    pub fn with_twins(twin: Vec<u32>) -> Self {
+        PredictModels { twin: std::sync::Arc::new(twin), ..Default::default() }
+    }
+}
+
+/// Codes, at the end of a key frame, which vertices are copies of an earlier vertex (the same
+/// original position: split by normals or UV seams, they move together). Candidates are the vertices
+/// whose key-frame reconstruction equals an earlier one's; each gets one adaptive bit. Returns per
+/// vertex the first copy (`u32::MAX`: none). Encoder: pass the snapped originals.
+pub fn code_twins<B: BitIo>(io: &mut B, key: &[[i32; 3]], orig: Option<&[[i32; 3]]>) -> Vec<u32> {
+    let mut first: std::collections::HashMap<[i32; 3], u32> = std::collections::HashMap::with_capacity(key.len());
+    let mut flag = crate::rangecoder::Prob::default();
+    key.iter()
+        .enumerate()
+        .map(|(v, p)| {
+            let f = *first.entry(*p).or_insert(v as u32);
+            if f as usize == v {
+                return u32::MAX;
+            }
+            let same = orig.is_some_and(|o| o[v] == o[f as usize]);
+            if io.bit(&mut flag, same) {
+                f
+            } else {
+                u32::MAX
+            }
+        })
+        .collect()
 }
 
 /// Encoder-side inputs of one predictive frame.
@@ -125,7 +160,15 @@ pub fn code_predict<B: BitIo>(
         let mut corr = [0i64; 3];
         let mut cnt = 0i64;
         let mut sabs = 0i64;
-        if predictor > 0 {
+        let twin = models.twin.get(v).copied().unwrap_or(u32::MAX) as usize;
+        if twin < v {
+            // A copy of an earlier vertex: its motion is the prediction.
+            for a in 0..3 {
+                corr[a] = excess[twin][a] as i64;
+            }
+            sabs = rabs[twin] as i64;
+            cnt = 1;
+        } else if predictor > 0 {
             for &nb in adj.neighbours(v) {
                 let nb = nb as usize;
                 if nb >= v {

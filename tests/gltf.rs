@@ -655,10 +655,13 @@ fn command_line_encode_and_verify() {
     assert!(!dir.path().join("x.hym").exists());
 }
 
+/// A named way of breaking a glTF document.
+type Breakage = (&'static str, fn(&mut Value));
+
 #[test]
 fn malformed_documents_are_errors_not_panics() {
     let dir = tmp();
-    let cases: Vec<(&str, fn(&mut Value))> = vec![
+    let cases: Vec<Breakage> = vec![
         ("huge count", |d| d["accessors"][0]["count"] = json!(1_000_000_000u64)),
         ("offset past the view", |d| d["accessors"][0]["byteOffset"] = json!(1u64 << 40)),
         ("view past the buffer", |d| d["bufferViews"][0]["byteLength"] = json!(1u64 << 40)),
