@@ -543,18 +543,19 @@ impl ViewerApp {
         }
 
         // Bytes per frame.
-        let mut bars: [Vec<egui_plot::Bar>; 3] = Default::default();
+        let mut bars: [Vec<egui_plot::Bar>; 4] = Default::default();
         for (f, e) in doc.info.frames.iter().enumerate() {
             let i = match e.kind {
                 FrameKind::Key => 0,
                 FrameKind::Octree => 1,
                 FrameKind::Delta => 2,
+                FrameKind::Predict => 3,
             };
             bars[i].push(
                 egui_plot::Bar::new(f as f64, e.len as f64).width(1.0).stroke(Stroke::NONE).fill(kind_color(e.kind)),
             );
         }
-        let [key, oct, del] = bars;
+        let [key, oct, del, pre] = bars;
         let resp = egui_plot::Plot::new("bytes per frame")
             .height(PLOT_HEIGHT)
             .allow_zoom(false)
@@ -568,9 +569,12 @@ impl ViewerApp {
             .y_axis_label("bytes")
             .legend(egui_plot::Legend::default().position(egui_plot::Corner::RightTop))
             .show(ui, |pu| {
-                for (name, bars, kind) in
-                    [("key", key, FrameKind::Key), ("octree", oct, FrameKind::Octree), ("delta", del, FrameKind::Delta)]
-                {
+                for (name, bars, kind) in [
+                    ("key", key, FrameKind::Key),
+                    ("octree", oct, FrameKind::Octree),
+                    ("delta", del, FrameKind::Delta),
+                    ("predict", pre, FrameKind::Predict),
+                ] {
                     if !bars.is_empty() {
                         pu.bar_chart(egui_plot::BarChart::new(name, bars).color(kind_color(kind)));
                     }
@@ -591,7 +595,7 @@ impl ViewerApp {
             ui.heading("Stream");
             if let Some(doc) = &self.doc {
                 let i = &doc.info;
-                let (k, o, d) = i.kind_counts();
+                let (k, o, d, p) = i.kind_counts();
                 let st = doc.source.stats();
                 egui::Grid::new("stats").num_columns(2).striped(true).show(ui, |ui| {
                     let name = i
@@ -610,7 +614,7 @@ impl ViewerApp {
                     ui.label(i.triangles.len().to_string());
                     ui.end_row();
                     ui.label("frames");
-                    ui.label(format!("{}  (key {k}, octree {o}, delta {d})", i.frame_count()));
+                    ui.label(format!("{}  (key {k}, octree {o}, delta {d}, predict {p})", i.frame_count()));
                     ui.end_row();
                     ui.label("frame rate");
                     match i.header.frame_rate {

@@ -93,12 +93,13 @@ impl StreamInfo {
         8.0 * self.stream_len as f64 / (self.vertex_count() as f64 * self.frame_count() as f64).max(1.0)
     }
 
-    /// Frames of each kind: (key, octree, delta).
-    pub fn kind_counts(&self) -> (usize, usize, usize) {
-        self.frames.iter().fold((0, 0, 0), |(k, o, d), e| match e.kind {
-            FrameKind::Key => (k + 1, o, d),
-            FrameKind::Octree => (k, o + 1, d),
-            FrameKind::Delta => (k, o, d + 1),
+    /// Frames of each kind: (key, octree, delta, predict).
+    pub fn kind_counts(&self) -> (usize, usize, usize, usize) {
+        self.frames.iter().fold((0, 0, 0, 0), |(k, o, d, p), e| match e.kind {
+            FrameKind::Key => (k + 1, o, d, p),
+            FrameKind::Octree => (k, o + 1, d, p),
+            FrameKind::Delta => (k, o, d + 1, p),
+            FrameKind::Predict => (k, o, d, p + 1),
         })
     }
 }
@@ -131,8 +132,8 @@ mod tests {
         assert_eq!(info.threshold(), 0.01);
         assert!((info.ratio() - 12.0 * 4.0 * 12.0 / n as f64).abs() < 1e-9);
         assert!((info.bits_per_vertex_frame() - 8.0 * n as f64 / 48.0).abs() < 1e-9);
-        let (k, o, d) = info.kind_counts();
-        assert_eq!((k, k + o + d), (3, 12));
+        let (k, o, d, p) = info.kind_counts();
+        assert_eq!((k, k + o + d + p), (3, 12));
         assert_eq!(info.edges.len(), 5);
         assert_eq!(info.frame_rate(), DEFAULT_FPS);
         let mut i2 = info.clone();

@@ -10,6 +10,7 @@ pub fn kind_color(kind: FrameKind) -> Color32 {
         FrameKind::Key => Color32::from_rgb(240, 160, 40),
         FrameKind::Octree => Color32::from_rgb(70, 140, 230),
         FrameKind::Delta => Color32::from_rgb(90, 190, 110),
+        FrameKind::Predict => Color32::from_rgb(180, 110, 220),
     }
 }
 

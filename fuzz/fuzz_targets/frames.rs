@@ -1,0 +1,100 @@
+//! The frame decoders (intra, octree, delta, predictive) on mutated real streams: decoding returns
+//! frames or errors, never panics; strict and keep-going decoding agree; seeking agrees with
+//! sequential decoding.
+#![no_main]
+
+use hymesh::internals::{crc, parse_tolerant};
+use hymesh::Decoder;
+use libfuzzer_sys::fuzz_target;
+
+/// Work limit (vertex-frames decoded per input), so a forged header asking for many large frames
+/// costs time in proportion, not a timeout.
+const BUDGET: usize = 1 << 21;
+
+/// Rewrites every checksum (header, triangle block, each locatable frame, index) to match the bytes,
+/// so that mutated payloads reach the frame decoders instead of failing their checksums.
+fn repair_checksums(b: &mut [u8]) {
+    if b.len() < 12 {
+        return;
+    }
+    let hl = u16::from_le_bytes([b[10], b[11]]) as usize;
+    let h_end = 12 + hl;
+    if b.len() < h_end + 12 {
+        return;
+    }
+    let c = crc(&b[..h_end]);
+    b[h_end..h_end + 4].copy_from_slice(&c.to_le_bytes());
+    let tl = u32::from_le_bytes(b[h_end + 4..h_end + 8].try_into().unwrap()) as usize;
+    let t0 = h_end + 12;
+    if b.len() >= t0 + tl {
+        let c = crc(&b[t0..t0 + tl]);
+        b[h_end + 8..h_end + 12].copy_from_slice(&c.to_le_bytes());
+    }
+    let Ok((layout, _)) = parse_tolerant(b) else { return };
+    for e in layout.frames.iter().filter(|e| e.start > 0) {
+        let (s, o, l) = (e.start as usize, e.offset as usize, e.len as usize);
+        let mut m = b[s..o - 4].to_vec();
+        m.extend_from_slice(&b[o..o + l]);
+        let c = crc(&m);
+        b[o - 4..o].copy_from_slice(&c.to_le_bytes());
+    }
+    // The index: count and entries, then its checksum, just before the 12-byte trailer.
+    let n = b.len();
+    if n >= 20 {
+        let at = u64::from_le_bytes(b[n - 12..n - 4].try_into().unwrap());
+        if at.checked_add(8).is_some_and(|e| e <= (n - 12) as u64) {
+            let at = at as usize;
+            let c = crc(&b[at..n - 16]);
+            b[n - 16..n - 12].copy_from_slice(&c.to_le_bytes());
+        }
+    }
+}
+
+fuzz_target!(|data: &[u8]| {
+    check(data);
+    let mut repaired = data.to_vec();
+    repair_checksums(&mut repaired);
+    if repaired != data {
+        check(&repaired);
+    }
+});
+
+fn check(data: &[u8]) {
+    let Ok(mut dec) = Decoder::new_tolerant(data.to_vec()) else { return };
+    let (v, n) = (dec.vertex_count(), dec.frame_count());
+    if v.saturating_mul(n) > BUDGET {
+        // Decode what the budget allows, frame by frame.
+        for f in 0..(BUDGET / v.max(1)).min(n) {
+            let _ = dec.decode_frame(f);
+        }
+        return;
+    }
+    let (frames, lost) = dec.decode_all_keep_going();
+    assert_eq!(frames.len(), n);
+    let lost_count: usize = lost.iter().map(|l| l.frames.len()).sum();
+    assert_eq!(lost_count, frames.iter().filter(|f| f.is_none()).count());
+    for w in lost.windows(2) {
+        assert!(w[0].frames.end <= w[1].frames.start, "lost ranges overlap: {lost:?}");
+    }
+    for p in frames.iter().flatten() {
+        assert_eq!(p.len(), v);
+    }
+    // Seek to a frame chosen by the data and compare with the sequential decode.
+    let f = data.iter().fold(0usize, |a, &b| a.wrapping_mul(31).wrapping_add(b as usize)) % n;
+    match (dec.decode_frame(f), &frames[f]) {
+        (Ok(p), Some(q)) => assert!(p == *q, "frame {f}: seeking and sequential decoding differ"),
+        (Ok(_), None) => panic!("frame {f} decodes by seeking but was reported lost"),
+        (Err(_), Some(_)) => panic!("frame {f} decoded sequentially but not by seeking"),
+        (Err(_), None) => {}
+    }
+    // The strict decoder: succeeds exactly when nothing is damaged, with the same frames.
+    match Decoder::new(data.to_vec()).and_then(|mut d| d.decode_all()) {
+        Ok(anim) => {
+            assert!(lost.is_empty() && dec.damage().is_empty());
+            for (a, b) in anim.frames.iter().zip(&frames) {
+                assert!(Some(a) == b.as_ref());
+            }
+        }
+        Err(_) => assert!(!lost.is_empty() || !dec.damage().is_empty(), "strict decode fails on an intact stream"),
+    }
+}
