@@ -44,3 +44,6 @@ cargo build --release --bin hymesh
   target/release/hymesh bench ../shared/data/chicken.pc2 ../shared/data/dance.pc2 --generate 1000000 --frames 4 --mode hybrid --devices cpu,gpu
 } >> BENCHMARKS.md
 echo "run.sh: wrote BENCHMARKS.md and docs/bench-*.png" >&2
+
+# Issue 8's bulk-encoding and streaming-memory figures.
+bash bench/bulk.sh >> BENCHMARKS.md
