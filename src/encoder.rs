@@ -398,8 +398,9 @@ impl Setup {
 }
 
 /// Encodes frames one at a time, for exporters that never hold the whole animation: memory stays
-/// bounded by the frames the coder needs (two reconstructed frames; in [`Mode::Hybrid`], one
-/// key-frame interval of input). The output is byte-identical to [`Encoder::encode`] of the same
+/// bounded by one key-frame interval of input in [`Mode::Best`] and [`Mode::Hybrid`] (which compare
+/// whole intervals coded by several coders; set `keyframe_interval`), and by two reconstructed
+/// frames in [`Mode::Octree`] and [`Mode::Delta`]. The output is byte-identical to [`Encoder::encode`] of the same
 /// frames with the same options, provided `EncodeOptions::magnitude_limit` is set (a stream cannot
 /// know the largest coordinate in advance: by default it allows frame 0's magnitude plus 64 times
 /// its extent, and rejects a frame beyond that).
@@ -493,7 +494,7 @@ impl<W: std::io::Write + std::io::Seek> StreamEncoder<W> {
         let snapped = self.setup.snap(self.frame, frame)?;
         let ki = self.opts.keyframe_interval as usize;
         let key = self.frame == 0 || (ki > 0 && self.frame.is_multiple_of(ki));
-        if self.opts.mode == Mode::Hybrid {
+        if matches!(self.opts.mode, Mode::Hybrid | Mode::Best) {
             if key {
                 self.flush_pending()?;
             }
@@ -547,10 +548,10 @@ fn vec_steps(resid_step: i32) -> Vec<i32> {
     v
 }
 
-/// Encodes one key-frame interval. In hybrid mode the per-frame choice is greedy, and a greedy
-/// choice can cost more later (a delta frame's reconstruction is a noisier base for the next octree
-/// frame), so the interval is also coded octree-only and delta-only and the smallest of the three
-/// is kept: hybrid is never larger than either coder alone.
+/// Encodes one key-frame interval. In the hybrid and best modes the per-frame choice is greedy, and
+/// a greedy choice can cost more later (a delta or predicted frame's reconstruction is a noisier
+/// base for the next octree frame), so the interval is also coded by the single coders it must never
+/// lose to (hybrid: octree-only and delta-only; best: octree-only) and the smallest is kept.
 fn encode_interval(
     ctx: &Ctx<'_>,
     frames: &[Vec<[i32; 3]>],
@@ -558,32 +559,39 @@ fn encode_interval(
     tick: &(dyn Fn() + Sync),
 ) -> Vec<CodedFrame> {
     let size = |c: &Vec<CodedFrame>| c.iter().map(|f| f.payload.len() + 6).sum::<usize>();
-    if ctx.opts.mode != Mode::Hybrid || frames.len() < 2 {
-        return encode_interval_mode(ctx, ctx.opts.mode, frames, backend, tick);
+    // The greedy mode first, then the single-coder passes it must never lose to.
+    let modes: &[Mode] = match ctx.opts.mode {
+        Mode::Hybrid => &[Mode::Hybrid, Mode::Octree, Mode::Delta],
+        Mode::Best => &[Mode::Best, Mode::Octree],
+        m @ (Mode::Octree | Mode::Delta) => {
+            return encode_interval_mode(ctx, m, frames, backend, tick);
+        }
+    };
+    if frames.len() < 2 {
+        return encode_interval_mode(ctx, modes[0], frames, backend, tick);
     }
     let noop = || {};
     let candidates: Vec<Vec<CodedFrame>> = if backend.name() == "cpu" {
-        let mut b = [CpuBackend::default(), CpuBackend::default(), CpuBackend::default()];
-        let [b0, b1, b2] = &mut b;
-        let (h, (o, d)) = rayon::join(
-            || encode_interval_mode(ctx, Mode::Hybrid, frames, b0, tick),
-            || {
-                rayon::join(
-                    || encode_interval_mode(ctx, Mode::Octree, frames, b1, &noop),
-                    || encode_interval_mode(ctx, Mode::Delta, frames, b2, &noop),
-                )
-            },
-        );
-        for x in &b {
-            backend.add_times(x.times());
+        let (times, coded): (Vec<StageTimes>, Vec<Vec<CodedFrame>>) = modes
+            .par_iter()
+            .enumerate()
+            .map(|(i, &m)| {
+                let mut b = CpuBackend::default();
+                let t: &(dyn Fn() + Sync) = if i == 0 { tick } else { &noop };
+                let c = encode_interval_mode(ctx, m, frames, &mut b, t);
+                (b.times(), c)
+            })
+            .unzip();
+        for t in times {
+            backend.add_times(t);
         }
-        vec![h, o, d]
+        coded
     } else {
-        vec![
-            encode_interval_mode(ctx, Mode::Hybrid, frames, backend, tick),
-            encode_interval_mode(ctx, Mode::Octree, frames, backend, &noop),
-            encode_interval_mode(ctx, Mode::Delta, frames, backend, &noop),
-        ]
+        modes
+            .iter()
+            .enumerate()
+            .map(|(i, &m)| encode_interval_mode(ctx, m, frames, backend, if i == 0 { tick } else { &noop }))
+            .collect()
     };
     candidates.into_iter().min_by_key(size).unwrap()
 }

@@ -99,7 +99,7 @@ fn stream_to_file(frames: usize, dir: &std::path::Path) -> (usize, Vec<u8>) {
 }
 
 /// A long sequence streamed through encoder and decoder keeps memory bounded: the peak heap does not
-/// grow with the sequence's length and stays a small number of frames.
+/// grow with the sequence's length and stays within a few key-frame intervals.
 #[test]
 fn streaming_memory_is_bounded() {
     let dir = tempfile::tempdir().unwrap();
@@ -119,7 +119,8 @@ fn streaming_memory_is_bounded() {
         short_peak >> 10
     );
     assert!(peak <= short_peak + short_peak / 5, "peak grows with length: {peak} vs {short_peak}");
-    assert!(peak < frames * frame_bytes / 8, "peak {peak} bytes");
+    // Best mode compares whole key-frame intervals (30 frames here) coded two ways: a few intervals' worth.
+    assert!(peak < 4 * 30 * frame_bytes, "peak {peak} bytes = {} frames", peak / frame_bytes);
 
     // Decode frame by frame, with seeks.
     let base = LIVE.load(Ordering::Relaxed);
