@@ -146,6 +146,8 @@ fn hybrid_is_no_larger_than_either_coder_alone() {
             let o = check(&anim, t, Mode::Octree, 0).unwrap();
             let d = check(&anim, t, Mode::Delta, 0).unwrap();
             assert!(h <= o.min(d), "{m:?} {pct}%: hybrid {h} > min(octree {o}, delta {d})");
+            let b = check(&anim, t, Mode::Best, 0).unwrap();
+            assert!(b <= o, "{m:?} {pct}%: best {b} > octree {o}");
         }
     }
 }
