@@ -35,7 +35,7 @@ printf "| the same 5 encodes one after another | %.2f s |\n" "$(python3 -c "prin
 echo
 echo "Batch outputs byte-identical to single encodes: $same."
 echo
-echo "Streaming a long generated sequence (\`cargo run --release --example stream_long\`: a deforming tube, frames"
+echo "Streaming a long generated sequence (\`cargo run --release --example stream_long -- 20000 1000 100\`: a deforming tube, frames"
 echo "generated one at a time, \`StreamEncoder\` into a file, then \`Decoder::decode_frame\` frame by frame):"
 echo
-target/release/examples/stream_long
+target/release/examples/stream_long 20000 1000 100
