@@ -34,6 +34,9 @@ printf "| all of ../shared/data/ (5 sequences) in one batch: \`hymesh encode IN.
 printf "| the same 5 encodes one after another | %.2f s |\n" "$(python3 -c "print($t2 - $t1)")"
 echo
 echo "Batch outputs byte-identical to single encodes: $same."
+echo "(A single encode already runs its candidate coders, trials and key-frame intervals on every core, so on a"
+echo "2-core machine a batch gains little over the same encodes one after another; it pays with more cores than one"
+echo "encode can use, and for many small inputs.)"
 echo
 echo "Streaming a long generated sequence (\`cargo run --release --example stream_long -- 20000 1000 100\`: a deforming tube, frames"
 echo "generated one at a time, \`StreamEncoder\` into a file, then \`Decoder::decode_frame\` frame by frame):"

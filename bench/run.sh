@@ -42,6 +42,15 @@ cargo build --release --bin hymesh
   echo "the GPU row must produce the same bytes as the CPU row or the command fails. Stage seconds are summed over threads on the CPU path."
   echo
   target/release/hymesh bench ../shared/data/chicken.pc2 ../shared/data/dance.pc2 --generate 1000000 --frames 4 --mode hybrid --devices cpu,gpu
+  echo
+  echo "What bounds these figures. CPU path: the fit (64 exact normal-equation sums per vertex per octree level, three"
+  echo "vector-step trials sharing their fits) dominates, then the check; the hybrid's three passes (greedy, octree-only,"
+  echo "delta-only) run in parallel on the two cores. GPU path on lavapipe: the \"GPU\" is the same two CPU cores running"
+  echo "the kernels, and every octree level costs two synchronous submit-and-read-back round trips (fit, CPU solve, check),"
+  echo "so \`fit s\` and \`check s\` are mostly lavapipe's execution plus waiting. On a real GPU the kernels themselves are"
+  echo "cheap; what would move the figure is fewer round trips: keep a level's data resident, batch the three vector-step"
+  echo "trials into one dispatch, and read back per-cell flags only. No real GPU was available when this table was made"
+  echo "(the device rows above name the adapter that was)."
 } >> BENCHMARKS.md
 echo "run.sh: wrote BENCHMARKS.md and docs/bench-*.png" >&2
 
