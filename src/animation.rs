@@ -82,23 +82,33 @@ impl Animation {
 
     /// Axis-aligned bounds `(min, max)` of frame `f`.
     pub fn bounds(&self, f: usize) -> ([f32; 3], [f32; 3]) {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for p in &self.frames[f] {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
-        (lo, hi)
+        frame_bounds(&self.frames[f])
     }
 
     /// The largest extent of frame 0's bounding box: the paper's object size, to which
     /// percentage thresholds refer.
     pub fn largest_extent(&self) -> f64 {
-        let (lo, hi) = self.bounds(0);
-        (0..3).map(|a| hi[a] as f64 - lo[a] as f64).fold(0.0, f64::max)
+        largest_extent(&self.frames[0])
     }
+}
+
+/// Axis-aligned bounds `(min, max)` of one frame.
+pub fn frame_bounds(frame: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in frame {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    (lo, hi)
+}
+
+/// The largest extent of one frame's bounding box.
+pub fn largest_extent(frame: &[[f32; 3]]) -> f64 {
+    let (lo, hi) = frame_bounds(frame);
+    (0..3).map(|a| hi[a] as f64 - lo[a] as f64).fold(0.0, f64::max)
 }
 
 /// Vertex adjacency from the triangle list (compressed sparse rows), used by spatial predictors.

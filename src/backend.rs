@@ -18,6 +18,14 @@ pub struct StageTimes {
     pub transfer: f64,
 }
 
+impl std::ops::AddAssign for StageTimes {
+    fn add_assign(&mut self, t: StageTimes) {
+        self.fit += t.fit;
+        self.check += t.check;
+        self.transfer += t.transfer;
+    }
+}
+
 /// The data-parallel stages of the encoder.
 pub trait Backend: Send {
     /// A short name for reports ("cpu", or the GPU adapter's name).
@@ -143,8 +151,6 @@ impl Backend for CpuBackend {
     }
 
     fn add_times(&mut self, t: StageTimes) {
-        self.times.fit += t.fit;
-        self.times.check += t.check;
-        self.times.transfer += t.transfer;
+        self.times += t;
     }
 }

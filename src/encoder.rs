@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use crate::animation::{Adjacency, Animation};
+use crate::animation::{frame_bounds, largest_extent, Adjacency, Animation};
 use crate::backend::{Backend, CpuBackend, StageTimes};
 use crate::connectivity::code_triangles;
 use crate::container::{FrameKind, Header, Writer};
@@ -358,15 +358,8 @@ impl Setup {
         frame_rate: Option<f32>,
         start_frame: Option<f32>,
     ) -> Result<Setup> {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for p in frame0 {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
-        let extent = (0..3).map(|a| hi[a] as f64 - lo[a] as f64).fold(0.0, f64::max);
+        let (lo, _) = frame_bounds(frame0);
+        let extent = largest_extent(frame0);
         let lattice = Lattice::new(t, lo.map(f64::from), magnitude)?;
         let v = frame0.len();
         let adj = Adjacency::new(v, triangles);

@@ -439,8 +439,6 @@ impl Backend for GpuBackend {
     }
 
     fn add_times(&mut self, t: StageTimes) {
-        self.times.fit += t.fit;
-        self.times.check += t.check;
-        self.times.transfer += t.transfer;
+        self.times += t;
     }
 }
