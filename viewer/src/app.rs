@@ -396,6 +396,13 @@ impl ViewerApp {
                 let p = PathBuf::from(self.stream_text.trim());
                 self.open_stream(&p);
             }
+            if ui.button("Browse…").on_hover_text("choose a .hym file").clicked() {
+                // The desktop's file dialog (XDG portal); `None` when cancelled or when none is running.
+                if let Some(p) = rfd::FileDialog::new().add_filter("hymesh stream", &["hym"]).pick_file() {
+                    self.stream_text = p.display().to_string();
+                    self.open_stream(&p);
+                }
+            }
             ui.separator();
             ui.label("Original");
             let r = ui.add(
@@ -407,6 +414,14 @@ impl ViewerApp {
             if ui.button("Load").clicked() || enter {
                 let p = PathBuf::from(self.original_text.trim());
                 self.load_original(&p);
+            }
+            if ui.button("Browse…").on_hover_text("choose a .pc2, .obj, .gltf or .glb file").clicked() {
+                if let Some(p) =
+                    rfd::FileDialog::new().add_filter("animation", &["pc2", "obj", "gltf", "glb"]).pick_file()
+                {
+                    self.original_text = p.display().to_string();
+                    self.load_original(&p);
+                }
             }
             if !matches!(self.original, Original::None) && ui.button("Clear").clicked() {
                 self.original = Original::None;
