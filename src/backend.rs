@@ -42,7 +42,8 @@ pub trait Backend: Send {
         prev: &[[i32; 3]],
         orig: &[[i32; 3]],
     ) -> Vec<[i64; SUMS]>;
-    /// Predictions (in `order`'s arrangement) and per-cell pass flags of one level.
+    /// Per-cell pass flags of one level (the encoder recomputes the predictions it keeps while
+    /// coding, so they are not handed back).
     #[allow(clippy::too_many_arguments)]
     fn check_level(
         &mut self,
@@ -52,7 +53,7 @@ pub trait Backend: Send {
         prev: &[[i32; 3]],
         orig: &[[i32; 3]],
         r2: u32,
-    ) -> (Vec<[i32; 3]>, Vec<bool>);
+    ) -> Vec<bool>;
     /// Failure mask of the delta coder's candidate bit depths.
     fn delta_check(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32;
     /// Accumulated stage times.
@@ -103,8 +104,9 @@ impl Backend for CpuBackend {
         prev: &[[i32; 3]],
         orig: &[[i32; 3]],
         r2: u32,
-    ) -> (Vec<[i32; 3]>, Vec<bool>) {
+    ) -> Vec<bool> {
         let t = std::time::Instant::now();
+        // The twin writes every prediction; here they are scratch.
         let mut pred = vec![[0i32; 3]; order.len()];
         // Cells cover disjoint, increasing ranges of `order`: split `pred` along them.
         type Job<'a> = (&'a CellGeom, &'a [[i32; 3]; 8], &'a mut [[i32; 3]]);
@@ -129,7 +131,7 @@ impl Backend for CpuBackend {
             slices.par_iter_mut().with_min_len(8).map(run).collect()
         };
         self.times.check += t.elapsed().as_secs_f64();
-        (pred, ok)
+        ok
     }
 
     fn delta_check(&mut self, prev: &[[i32; 3]], orig: &[[i32; 3]], min: [i32; 3], range: [u32; 3], r2: u32) -> u32 {

@@ -301,7 +301,8 @@ impl GpuKernels {
         });
         let fit = self.fit.clone();
         let raw = self.run(&fit, &bg, groups(chunks.len() as u32, 1), &[(&sb, nbytes)]);
-        let words: &[u32] = bytemuck::cast_slice(&raw[0]);
+        // Copied words, not a cast: the read-back bytes carry no alignment guarantee.
+        let words: Vec<u32> = raw[0].chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).collect();
         let mut out = vec![[0i64; SUMS]; cells.len()];
         for (i, ch) in chunks.iter().enumerate() {
             let acc = &mut out[ch.cell as usize];
@@ -322,6 +323,28 @@ impl GpuKernels {
         vectors: &[[[i32; 3]; 8]],
         order: &[u32],
         r2: u32,
+    ) -> (Vec<[i32; 3]>, Vec<bool>) {
+        self.octree_check_inner(cells, vectors, order, r2, true)
+    }
+
+    /// As [`GpuKernels::octree_check`], reading back only the per-cell flags (what the encoder needs).
+    pub fn octree_check_flags(
+        &mut self,
+        cells: &[CellGeom],
+        vectors: &[[[i32; 3]; 8]],
+        order: &[u32],
+        r2: u32,
+    ) -> Vec<bool> {
+        self.octree_check_inner(cells, vectors, order, r2, false).1
+    }
+
+    fn octree_check_inner(
+        &mut self,
+        cells: &[CellGeom],
+        vectors: &[[[i32; 3]; 8]],
+        order: &[u32],
+        r2: u32,
+        with_pred: bool,
     ) -> (Vec<[i32; 3]>, Vec<bool>) {
         let mut slot_cell = vec![0u32; order.len()];
         for (ci, c) in cells.iter().enumerate() {
@@ -345,10 +368,14 @@ impl GpuKernels {
         let check = self.check.clone();
         let bg = self.bind(&check, &[&prev, &orig, &ob, &cb, &sb, &vb, &ub, &pb, &fb]);
         let g = groups(order.len() as u32, WORKGROUP);
-        let raw = self.run(&check, &bg, g, &[(&pb, (order.len() * 12) as u64), (&fb, (cells.len() * 4) as u64)]);
-        let pred: Vec<[i32; 3]> =
-            bytemuck::cast_slice::<u8, i32>(&raw[0]).chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-        let ok = bytemuck::cast_slice::<u8, u32>(&raw[1]).iter().map(|&f| f == 0).collect();
+        let pred_bytes = if with_pred { (order.len() * 12) as u64 } else { 0 };
+        let raw = self.run(&check, &bg, g, &[(&fb, (cells.len() * 4) as u64), (&pb, pred_bytes)]);
+        let ok = raw[0].chunks_exact(4).map(|c| c == [0, 0, 0, 0]).collect();
+        // Copied words, not a cast: the read-back bytes carry no alignment guarantee.
+        let pred: Vec<[i32; 3]> = raw[1]
+            .chunks_exact(12)
+            .map(|c| std::array::from_fn(|a| i32::from_le_bytes(c[a * 4..a * 4 + 4].try_into().unwrap())))
+            .collect();
         (pred, ok)
     }
 
@@ -420,9 +447,9 @@ impl Backend for GpuBackend {
         _prev: &[[i32; 3]],
         _orig: &[[i32; 3]],
         r2: u32,
-    ) -> (Vec<[i32; 3]>, Vec<bool>) {
+    ) -> Vec<bool> {
         let t = Instant::now();
-        let r = self.k.octree_check(cells, vectors, order, r2);
+        let r = self.k.octree_check_flags(cells, vectors, order, r2);
         self.times.check += t.elapsed().as_secs_f64();
         r
     }

@@ -187,9 +187,9 @@ pub fn code_octree<B: BitIo>(
     while !cells.is_empty() {
         stats.depth = depth;
         stats.cells += cells.len() as u32;
-        // Encoder: fit and check the whole level at once.
-        let decisions: Vec<Decision> = match enc.as_mut() {
-            Some(e) => {
+        // Encoder: fit and check the whole level at once. The decoder reads the decisions instead.
+        let decisions: Option<Vec<Decision>> = match enc.as_mut() {
+            Some(e) => Some({
                 let missing: Vec<CellGeom> =
                     cells.iter().filter(|c| !e.fit_cache.contains_key(&(depth, c.origin))).copied().collect();
                 if !missing.is_empty() {
@@ -201,7 +201,7 @@ pub fn code_octree<B: BitIo>(
                 let q: Vec<[[i32; 3]; 8]> =
                     cells.iter().map(|c| quantize_vectors(&e.fit_cache[&(depth, c.origin)], vec_step)).collect();
                 let lat: Vec<[[i32; 3]; 8]> = q.iter().map(|c| c.map(|v| v.map(|x| x * vec_step))).collect();
-                let (_, ok) = e.backend.check_level(&cells, &lat, &order, prev, e.orig, e.r2);
+                let ok = e.backend.check_level(&cells, &lat, &order, prev, e.orig, e.r2);
                 cells
                     .iter()
                     .zip(q)
@@ -211,12 +211,14 @@ pub fn code_octree<B: BitIo>(
                         Decision { split: !ok && can_split, residual: !ok && !can_split, q }
                     })
                     .collect()
-            }
-            None => vec![Decision { split: false, residual: false, q: [[0; 3]; 8] }; cells.len()],
+            }),
+            None => None,
         };
+        const READ: Decision = Decision { split: false, residual: false, q: [[0; 3]; 8] };
         let mut next_order = Vec::new();
         let mut next_cells = Vec::new();
-        for (cell, d) in cells.iter().zip(&decisions) {
+        for (i, cell) in cells.iter().enumerate() {
+            let d = decisions.as_ref().map_or(&READ, |v| &v[i]);
             let splittable = depth < max_depth && cell.h >= 1;
             let split = splittable && {
                 let ctx = (depth.min(31) as usize) * 2 + (cell.len == 1) as usize;

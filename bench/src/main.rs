@@ -519,16 +519,7 @@ fn real_main() -> Result<(), String> {
                         delta_bytes: enc.stats.frames.iter().map(|f| f.delta_bytes).collect(),
                     });
                 }
-                eprintln!(
-                    "  {pct:>5}% {:<34} {:>10} B  ratio {:>8.2}  max/T {:.4}  enc {:.2}s dec {:.2}s{}",
-                    row.system,
-                    row.bytes,
-                    row.ratio,
-                    row.max_over_t,
-                    row.encode_s,
-                    row.decode_s,
-                    if row.violation { "  ** BOUND VIOLATED **" } else { "" }
-                );
+                log_row(pct, &row);
                 rows.push(row);
             }
             let grid = Grid::for_bound(&anim.frames, t)
@@ -545,16 +536,7 @@ fn real_main() -> Result<(), String> {
                 peer_rows.push(make_row(&name, "Draco (connectivity once)", false, &anim, pct, t, &once));
             }
             for row in peer_rows {
-                eprintln!(
-                    "  {pct:>5}% {:<34} {:>10} B  ratio {:>8.2}  max/T {:.4}  enc {:.2}s dec {:.2}s{}",
-                    row.system,
-                    row.bytes,
-                    row.ratio,
-                    row.max_over_t,
-                    row.encode_s,
-                    row.decode_s,
-                    if row.violation { "  ** BOUND VIOLATED **" } else { "" }
-                );
+                log_row(pct, &row);
                 rows.push(row);
             }
         }
@@ -590,4 +572,18 @@ fn real_main() -> Result<(), String> {
         eprintln!("hymesh-bench: BOUND VIOLATION: {} {} at {}%: {}", r.sequence, r.system, r.pct, r.note);
     }
     Ok(())
+}
+
+/// One progress line per measured row, on stderr.
+fn log_row(pct: f64, row: &Row) {
+    eprintln!(
+        "  {pct:>5}% {:<34} {:>10} B  ratio {:>8.2}  max/T {:.4}  enc {:.2}s dec {:.2}s{}",
+        row.system,
+        row.bytes,
+        row.ratio,
+        row.max_over_t,
+        row.encode_s,
+        row.decode_s,
+        if row.violation { "  ** BOUND VIOLATED **" } else { "" }
+    );
 }
