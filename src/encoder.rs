@@ -94,7 +94,8 @@ impl Mode {
 /// Where the encoder's data-parallel stages run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Device {
-    /// A GPU adapter when one is found, the CPU otherwise.
+    /// A hardware GPU adapter when one is found; the CPU otherwise, and also when the only adapter is a
+    /// software rasterizer (lavapipe), which is slower than the CPU path.
     #[default]
     Auto,
     /// A GPU adapter, or an error.

@@ -99,6 +99,7 @@ pub struct GpuKernels {
     device: wgpu::Device,
     queue: wgpu::Queue,
     adapter: String,
+    software: bool,
     fit: wgpu::ComputePipeline,
     check: wgpu::ComputePipeline,
     delta: wgpu::ComputePipeline,
@@ -176,6 +177,7 @@ impl GpuKernels {
             check: make(OCTREE_CHECK_WGSL, "octree_check"),
             delta: make(DELTA_CHECK_WGSL, "delta_check"),
             adapter: format!("{} ({:?}, {:?})", info.name, info.device_type, info.backend),
+            software: info.device_type == wgpu::DeviceType::Cpu,
             device,
             queue,
             prev: Buf::new("prev", st),
@@ -194,6 +196,12 @@ impl GpuKernels {
     }
 
     /// The adapter's name, type and backend.
+    /// True for a software rasterizer (lavapipe, llvmpipe, WARP): it runs the kernels on the same
+    /// cores as the CPU path, and slower.
+    pub fn is_software(&self) -> bool {
+        self.software
+    }
+
     pub fn adapter(&self) -> &str {
         &self.adapter
     }
@@ -412,6 +420,11 @@ pub struct GpuBackend {
 impl GpuBackend {
     pub fn new() -> Result<Self> {
         Ok(GpuBackend { k: GpuKernels::new()?, times: StageTimes::default() })
+    }
+
+    /// See [`GpuKernels::is_software`].
+    pub fn is_software(&self) -> bool {
+        self.k.is_software()
     }
 }
 

@@ -55,7 +55,8 @@ pub use encoder::{Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameSta
 pub use error::{Error, Result};
 pub use lattice::{within, Lattice};
 
-/// Picks the backend for `device`. `Auto` prints which one it took on stderr.
+/// Picks the backend for `device`. `Auto` takes a hardware GPU when there is one and the CPU
+/// otherwise (a software adapter such as lavapipe is slower than the CPU path); it says which on stderr.
 pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
     match device {
         Device::Cpu => Ok(Box::new(CpuBackend::default())),
@@ -63,6 +64,13 @@ pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
         Device::Gpu => Ok(Box::new(gpu::GpuBackend::new()?)),
         #[cfg(feature = "gpu")]
         Device::Auto => match gpu::GpuBackend::new() {
+            Ok(g) if g.is_software() => {
+                eprintln!(
+                    "hymesh: the only GPU adapter is a software one ({}); using the CPU path, which is faster (--device gpu forces it)",
+                    g.name().trim_start_matches("gpu: ")
+                );
+                Ok(Box::new(CpuBackend::default()))
+            }
             Ok(g) => {
                 eprintln!("hymesh: using the {}", g.name().replacen("gpu: ", "GPU ", 1));
                 Ok(Box::new(g))
