@@ -51,6 +51,8 @@ struct Document {
     info: StreamInfo,
     source: FrameSource,
     mesh_id: u64,
+    /// The bytes-per-frame picture (see [`crate::timeline::bytes_image`]) and its largest frame.
+    bytes_plot: Option<(egui::TextureHandle, usize)>,
 }
 
 enum Original {
@@ -208,7 +210,7 @@ impl ViewerApp {
         self.frame_pending = self.settings.last_file.as_deref() != Some(canonical.as_path());
         self.settings.last_file = Some(canonical);
         let mesh_id = self.next_id();
-        self.doc = Some(Document { info, source, mesh_id });
+        self.doc = Some(Document { info, source, mesh_id, bytes_plot: None });
         self.shown = None;
         self.colors = None;
         self.meter = PlayMeter::default();
@@ -516,7 +518,7 @@ impl ViewerApp {
     }
 
     fn timeline(&mut self, ui: &mut egui::Ui) {
-        let Some(doc) = &self.doc else { return };
+        let Some(doc) = &mut self.doc else { return };
         let mut seek_to = None;
         let n = doc.info.frame_count();
         let current = self.playback.frame();
@@ -557,20 +559,23 @@ impl ViewerApp {
             }
         }
 
-        // Bytes per frame.
-        let mut bars: [Vec<egui_plot::Bar>; 4] = Default::default();
-        for (f, e) in doc.info.frames.iter().enumerate() {
-            let i = match e.kind {
-                FrameKind::Key => 0,
-                FrameKind::Octree => 1,
-                FrameKind::Delta => 2,
-                FrameKind::Predict => 3,
-            };
-            bars[i].push(
-                egui_plot::Bar::new(f as f64, e.len as f64).width(1.0).stroke(Stroke::NONE).fill(kind_color(e.kind)),
-            );
-        }
-        let [key, oct, del, pre] = bars;
+        // Bytes per frame: one picture, made once per stream.
+        let (texture, top) = doc
+            .bytes_plot
+            .get_or_insert_with(|| {
+                let frames: Vec<(FrameKind, usize)> =
+                    doc.info.frames.iter().map(|e| (e.kind, e.len as usize)).collect();
+                let max_side = ui.ctx().input(|i| i.max_texture_side).max(1);
+                let (w, px, top) = crate::timeline::bytes_image(&frames, max_side);
+                let image = egui::ColorImage::new([w, crate::timeline::BYTES_IMAGE_ROWS], px);
+                (ui.ctx().load_texture("bytes per frame", image, egui::TextureOptions::NEAREST), top)
+            })
+            .clone();
+        let top = top.max(1) as f64;
+        let present: Vec<FrameKind> = [FrameKind::Key, FrameKind::Octree, FrameKind::Delta, FrameKind::Predict]
+            .into_iter()
+            .filter(|k| kinds.contains(k))
+            .collect();
         let resp = egui_plot::Plot::new("bytes per frame")
             .height(PLOT_HEIGHT)
             .allow_zoom(false)
@@ -579,20 +584,24 @@ impl ViewerApp {
             .allow_boxed_zoom(false)
             .allow_double_click_reset(false)
             .include_y(0.0)
+            .include_y(top)
             .include_x(-0.5)
             .include_x(n as f64 - 0.5)
             .y_axis_label("bytes")
             .legend(egui_plot::Legend::default().position(egui_plot::Corner::RightTop))
+            // No background fill: on a software rasterizer each filled area is shaded pixel by pixel.
+            .show_background(false)
             .show(ui, |pu| {
-                for (name, bars, kind) in [
-                    ("key", key, FrameKind::Key),
-                    ("octree", oct, FrameKind::Octree),
-                    ("delta", del, FrameKind::Delta),
-                    ("predict", pre, FrameKind::Predict),
-                ] {
-                    if !bars.is_empty() {
-                        pu.bar_chart(egui_plot::BarChart::new(name, bars).color(kind_color(kind)));
-                    }
+                pu.image(egui_plot::PlotImage::new(
+                    "",
+                    texture.id(),
+                    egui_plot::PlotPoint::new(n as f64 / 2.0 - 0.5, top / 2.0),
+                    Vec2::new(n as f32, top as f32),
+                ));
+                // One invisible bar per kind, for the legend's entries.
+                for k in present {
+                    let bar = egui_plot::Bar::new(0.0, 0.0).width(0.0).stroke(Stroke::NONE);
+                    pu.bar_chart(egui_plot::BarChart::new(k.name(), vec![bar]).color(kind_color(k)));
                 }
                 pu.vline(egui_plot::VLine::new("current frame", current as f64).color(Color32::WHITE).width(1.5));
                 pu.pointer_coordinate()
@@ -750,7 +759,10 @@ impl ViewerApp {
 
     fn view_3d(&mut self, ui: &mut egui::Ui) {
         let (rect, resp) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
-        ui.painter().rect_filled(rect, 0.0, Color32::from_rgb(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2]));
+        if !self.has_renderer {
+            // With a renderer, the paint callback draws the background itself (far cheaper).
+            ui.painter().rect_filled(rect, 0.0, Color32::from_rgb(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2]));
+        }
         let aspect = rect.width() / rect.height().max(1.0);
         let cam = &mut self.settings.camera;
         let shift = ui.input(|i| i.modifiers.shift);
@@ -849,8 +861,16 @@ impl ViewerApp {
             (Some(d), None) => d.source.error(self.playback.frame()).is_some(),
             (None, _) => true,
         };
-        let ready = !loading && frame_ready && now - started >= s.delay;
+        let waited = now - started;
+        let ready = !loading && frame_ready && waited >= s.delay;
         s.ready_frames = if ready { s.ready_frames + 1 } else { 0 };
+        if !ready {
+            // Wake up when the delay is over (loading and decoding wake the UI themselves); no
+            // continuous repaint, so that a `--play` run is measured as it plays for a user.
+            let wait = if waited < s.delay { s.delay - waited } else { 0.1 };
+            ctx.request_repaint_after(Duration::from_secs_f64(wait.max(0.001)));
+            return;
+        }
         if s.ready_frames >= 3 {
             s.requested = true;
             let (done, path) = (Arc::clone(&s.done), s.path.clone());
@@ -897,6 +917,14 @@ fn legend(ui: &mut egui::Ui, map: ColorMap, threshold: f64) {
     }
 }
 
+/// The side and top panels' frame without its fill: the window's clear colour (see
+/// [`eframe::App::clear_color`]) is the panel colour already. Every egui fill is a textured quad that a
+/// software rasterizer shades pixel by pixel; on lavapipe at 1280x800 the panel fills and the 3D view's
+/// background together cost a third of each frame.
+fn panel_frame(style: &egui::Style) -> egui::Frame {
+    egui::Frame::side_top_panel(style).fill(Color32::TRANSPARENT)
+}
+
 fn format_bytes(n: usize) -> String {
     match n {
         n if n >= 1 << 20 => format!("{:.2} MiB ({n} B)", n as f64 / (1 << 20) as f64),
@@ -920,17 +948,18 @@ impl eframe::App for ViewerApp {
         self.handle_keys(&ctx);
         self.update_frame(now);
 
-        egui::Panel::top("files").show(ui, |ui| {
+        let panel = panel_frame(ui.style());
+        egui::Panel::top("files").frame(panel).show(ui, |ui| {
             ui.add_space(4.0);
             self.top_bar(ui);
             ui.add_space(2.0);
         });
-        egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| {
+        egui::Panel::bottom("timeline").frame(panel).resizable(false).show(ui, |ui| {
             ui.add_space(4.0);
             self.transport(ui);
             self.timeline(ui);
         });
-        egui::Panel::right("side").resizable(true).default_size(330.0).min_size(240.0).show(ui, |ui| {
+        egui::Panel::right("side").frame(panel).resizable(true).default_size(330.0).min_size(240.0).show(ui, |ui| {
             self.side_panel(ui);
         });
         egui::CentralPanel::no_frame().show(ui, |ui| {
@@ -950,6 +979,11 @@ impl eframe::App for ViewerApp {
         if self.playback.playing {
             ctx.request_repaint_after(Duration::from_secs_f64(self.playback.time_to_next_frame().clamp(0.001, 0.1)));
         }
+    }
+
+    /// The window is cleared to the panels' colour, so that the panels need not fill themselves.
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {

@@ -9,6 +9,8 @@ struct Uniforms {
     wire_color: vec4<f32>,
     // x: 1 when the target is an sRGB format (output must be linear), y: wireframe depth pull
     params: vec4<f32>,
+    // The view's background, already encoded for the target format.
+    background: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> u: Uniforms;
@@ -82,4 +84,18 @@ fn fs_wire() -> @location(0) vec4<f32> {
         return vec4<f32>(srgb_to_linear(c.rgb) * c.a, c.a);
     }
     return vec4<f32>(c.rgb * c.a, c.a);
+}
+
+// The 3D view's background: one triangle over the viewport, a constant colour. It replaces an
+// egui-filled rectangle, which a software rasterizer shades through egui's textured shader.
+@vertex
+fn vs_background(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    let x = f32((i << 1u) & 2u) * 2.0 - 1.0;
+    let y = f32(i & 2u) * 2.0 - 1.0;
+    return vec4<f32>(x, y, 1.0, 1.0);
+}
+
+@fragment
+fn fs_background() -> @location(0) vec4<f32> {
+    return u.background;
 }

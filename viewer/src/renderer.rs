@@ -61,6 +61,7 @@ struct Uniforms {
     light_dir: [f32; 4],
     wire_color: [f32; 4],
     params: [f32; 4],
+    background: [f32; 4],
 }
 
 struct GpuMesh {
@@ -79,6 +80,7 @@ struct GpuMesh {
 
 /// Pipelines and buffers of the 3D view.
 pub struct MeshRenderer {
+    background_pipeline: wgpu::RenderPipeline,
     mesh_pipeline: wgpu::RenderPipeline,
     wire_pipeline: wgpu::RenderPipeline,
     uniform_buf: wgpu::Buffer,
@@ -104,6 +106,21 @@ fn buffer(device: &wgpu::Device, label: &str, contents: &[u8], usage: wgpu::Buff
     })
 }
 
+/// [`BACKGROUND`] as the colour target stores it: linear for an sRGB format, as is otherwise.
+fn background_color(srgb_target: bool) -> [f32; 4] {
+    let c = BACKGROUND.map(|b| {
+        let v = b as f32 / 255.0;
+        if !srgb_target {
+            v
+        } else if v <= 0.04045 {
+            v / 12.92
+        } else {
+            ((v + 0.055) / 1.055).powf(2.4)
+        }
+    });
+    [c[0], c[1], c[2], 1.0]
+}
+
 impl MeshRenderer {
     /// Creates the pipelines for render passes with colour format `color_format`, depth format
     /// [`DEPTH_FORMAT`] and `samples` samples per pixel.
@@ -125,12 +142,11 @@ impl MeshRenderer {
                 count: None,
             }],
         });
-        let uniform_buf = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("hymesh-viewer uniforms"),
-            size: std::mem::size_of::<Uniforms>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let srgb_target = color_format.is_srgb();
+        // Until the first `prepare`, the uniforms hold only the background (all `paint_background` reads).
+        let initial = Uniforms { background: background_color(srgb_target), ..Zeroable::zeroed() };
+        let uniform_buf =
+            buffer(device, "hymesh-viewer uniforms", bytemuck::bytes_of(&initial), wgpu::BufferUsages::UNIFORM);
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("hymesh-viewer uniforms"),
             layout: &bgl,
@@ -195,6 +211,34 @@ impl MeshRenderer {
             multiview_mask: None,
             cache: None,
         });
+        let background_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("hymesh-viewer background"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_background"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: Some(wgpu::DepthStencilState {
+                depth_compare: Some(wgpu::CompareFunction::Always),
+                ..depth(false)
+            }),
+            multisample,
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_background"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: color_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
         let wire_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("hymesh-viewer wireframe"),
             layout: Some(&layout),
@@ -221,11 +265,12 @@ impl MeshRenderer {
             cache: None,
         });
         MeshRenderer {
+            background_pipeline,
             mesh_pipeline,
             wire_pipeline,
             uniform_buf,
             bind_group,
-            srgb_target: color_format.is_srgb(),
+            srgb_target,
             mesh: None,
             wireframe: false,
         }
@@ -239,6 +284,7 @@ impl MeshRenderer {
             light_dir: view.light_dir.extend(0.0).to_array(),
             wire_color: WIRE_COLOR,
             params: [self.srgb_target as u32 as f32, WIRE_DEPTH_PULL, 0.0, 0.0],
+            background: background_color(self.srgb_target),
         };
         queue.write_buffer(&self.uniform_buf, 0, bytemuck::bytes_of(&u));
         self.wireframe = view.wireframe;
@@ -287,6 +333,14 @@ impl MeshRenderer {
             queue.write_buffer(&m.color_buf, 0, bytemuck::cast_slice(&scene.colors));
             m.color_id = Some(scene.color_id);
         }
+    }
+
+    /// Fills the viewport with [`BACKGROUND`]: a constant-colour triangle, far cheaper on a software
+    /// rasterizer than an egui-filled rectangle (egui shades every pixel through a texture lookup).
+    pub fn paint_background(&self, pass: &mut wgpu::RenderPass<'_>) {
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.set_pipeline(&self.background_pipeline);
+        pass.draw(0..3, 0..1);
     }
 
     /// Records the draws of the last prepared scene.
@@ -343,6 +397,7 @@ impl egui_wgpu::CallbackTrait for ViewCallback {
         resources: &egui_wgpu::CallbackResources,
     ) {
         if let Some(r) = resources.get::<MeshRenderer>() {
+            r.paint_background(pass);
             r.paint(pass);
         }
     }

@@ -50,9 +50,64 @@ pub fn kind_runs(kinds: &[FrameKind]) -> Vec<(usize, usize, FrameKind)> {
     runs
 }
 
+/// Rows of the bytes-per-frame picture: its vertical resolution.
+pub const BYTES_IMAGE_ROWS: usize = 128;
+
+/// The bytes-per-frame bar chart as one picture, drawn once per stream and shown by the plot as a
+/// single textured quad: hundreds of bars redrawn every frame cost a software rasterizer more than
+/// the rest of the timeline. One column per frame (at most `max_columns`; beyond that each column
+/// shows the largest of the frames it covers, in that frame's colour), [`BYTES_IMAGE_ROWS`] rows,
+/// bottom row = 0 bytes, top row = the largest frame. Returns `(width, rgba pixels, largest frame)`;
+/// unfilled pixels are transparent.
+pub fn bytes_image(frames: &[(FrameKind, usize)], max_columns: usize) -> (usize, Vec<Color32>, usize) {
+    let n = frames.len();
+    let cols = n.min(max_columns.max(1)).max(1);
+    let rows = BYTES_IMAGE_ROWS;
+    let top = frames.iter().map(|f| f.1).max().unwrap_or(0);
+    let mut px = vec![Color32::TRANSPARENT; cols * rows];
+    if n == 0 || top == 0 {
+        return (cols, px, top);
+    }
+    for c in 0..cols {
+        let (a, b) = (c * n / cols, ((c + 1) * n / cols).max(c * n / cols + 1));
+        let Some(&(kind, len)) = frames[a..b.min(n)].iter().max_by_key(|f| f.1) else { continue };
+        // Round up, so that every non-empty frame shows at least one row.
+        let h = (len * rows).div_ceil(top).min(rows);
+        for r in rows - h..rows {
+            px[r * cols + c] = kind_color(kind);
+        }
+    }
+    (cols, px, top)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bytes_image_draws_one_column_per_frame_to_scale() {
+        let frames = [(FrameKind::Key, 1000), (FrameKind::Predict, 500), (FrameKind::Octree, 0), (FrameKind::Delta, 1)];
+        let (w, px, top) = bytes_image(&frames, 4096);
+        assert_eq!((w, top, px.len()), (4, 1000, 4 * BYTES_IMAGE_ROWS));
+        let filled = |c: usize| (0..BYTES_IMAGE_ROWS).filter(|r| px[r * w + c] != Color32::TRANSPARENT).count();
+        assert_eq!([filled(0), filled(1), filled(2), filled(3)], [BYTES_IMAGE_ROWS, BYTES_IMAGE_ROWS / 2, 0, 1]);
+        // Filled from the bottom, in the frame's colour.
+        assert_eq!(px[(BYTES_IMAGE_ROWS - 1) * w + 1], kind_color(FrameKind::Predict));
+        assert_eq!(px[w + 1], Color32::TRANSPARENT);
+        assert_eq!(px[(BYTES_IMAGE_ROWS - 1) * w + 3], kind_color(FrameKind::Delta));
+    }
+
+    #[test]
+    fn bytes_image_keeps_the_largest_frame_of_each_column() {
+        let mut frames = vec![(FrameKind::Predict, 10); 10];
+        frames[7] = (FrameKind::Key, 100);
+        let (w, px, _) = bytes_image(&frames, 5);
+        assert_eq!(w, 5);
+        // Column 3 covers frames 6 and 7: it shows the key frame, full height.
+        assert_eq!(px[3], kind_color(FrameKind::Key));
+        assert_eq!(px[2], Color32::TRANSPARENT);
+        assert!(bytes_image(&[], 10).1.iter().all(|&c| c == Color32::TRANSPARENT));
+    }
 
     #[test]
     fn hit_testing_maps_cells_to_frames() {

@@ -109,8 +109,10 @@ fn lock(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
 }
 
 impl FrameSource {
-    /// Starts the worker on `decoder`; `notify` is called after each decoded frame (the app asks
-    /// egui for a repaint there).
+    /// Starts the worker on `decoder`; `notify` is called when the frame last asked for with
+    /// [`FrameSource::request`] is decoded or fails (the app asks egui for a repaint there). Frames
+    /// read ahead do not call it: playback repaints on its own clock when it reaches them, and an
+    /// extra repaint per read-ahead frame costs a whole redraw on a software rasterizer.
     pub fn spawn(decoder: Decoder, window: Window, notify: Box<dyn Fn() + Send>) -> FrameSource {
         let frame_count = decoder.frame_count();
         let shared = Arc::new((
@@ -248,7 +250,7 @@ fn worker(mut decoder: Decoder, shared: Arc<(Mutex<Shared>, Condvar)>, notify: B
                 decode_seconds: dt,
             }
         });
-        {
+        let wanted_now = {
             let mut s = lock(m);
             match done {
                 Ok(f) => {
@@ -261,8 +263,11 @@ fn worker(mut decoder: Decoder, shared: Arc<(Mutex<Shared>, Condvar)>, notify: B
                     s.errors.insert(frame, e.to_string());
                 }
             }
+            s.want == frame
+        };
+        if wanted_now {
+            notify();
         }
-        notify();
     }
 }
 
