@@ -115,6 +115,8 @@ pub fn largest_extent(frame: &[[f32; 3]]) -> f64 {
 #[derive(Clone, Debug, Default)]
 pub struct Adjacency {
     start: Vec<u32>,
+    /// Per vertex, the end of its neighbours below it (rows are sorted, so they come first).
+    below: Vec<u32>,
     list: Vec<u32>,
 }
 
@@ -162,7 +164,20 @@ impl Adjacency {
             }
             out_start[v + 1] = out.len() as u32;
         }
-        Adjacency { start: out_start, list: out }
+        let below = (0..vertex_count)
+            .map(|v| {
+                let row = &out[out_start[v] as usize..out_start[v + 1] as usize];
+                out_start[v] + row.partition_point(|&n| (n as usize) < v) as u32
+            })
+            .collect();
+        Adjacency { start: out_start, below, list: out }
+    }
+
+    /// Neighbours of `v` with a smaller index (those a decoder going in index order already has),
+    /// ascending.
+    #[inline]
+    pub fn earlier(&self, v: usize) -> &[u32] {
+        &self.list[self.start[v] as usize..self.below[v] as usize]
     }
 
     /// Neighbours of `v`, ascending.

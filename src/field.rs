@@ -5,7 +5,9 @@
 //! neighbour-based prediction only has to carry what is local.
 
 use crate::intcoder::IntModel;
-use crate::kernels::{local_coords, trilerp, CellGeom, FRAC_ONE};
+#[cfg(test)]
+use crate::kernels::trilerp;
+use crate::kernels::{local_coords, CellGeom, FRAC_ONE};
 use crate::octree::{root_cell, MAX_VECTOR};
 use crate::rangecoder::BitIo;
 
@@ -26,6 +28,22 @@ pub struct Field {
     root: CellGeom,
     /// Node vectors in lattice units, x fastest.
     nodes: Vec<[i32; 3]>,
+    /// Per cell (x fastest), its four x-edges ready for [`Field::motion`].
+    cells: Vec<CellEdges>,
+}
+
+/// A cell's corners arranged for interpolation: for the x-edges (y,z) = (0,0), (1,0), (0,1), (1,1),
+/// lane `3 * edge + axis` holds the corner at x = 0 (`lo`) and the corner at x = 1 minus it (`d`).
+#[derive(Clone, Copy, Debug)]
+struct CellEdges {
+    lo: [i32; 12],
+    d: [i32; 12],
+}
+
+/// `lerp` with `b - a` given: `a + ((d * u + 128) >> 8)`, the same integers as [`crate::kernels::lerp`].
+#[inline(always)]
+fn lerp_d(a: i32, d: i32, u: i32) -> i32 {
+    a + ((d * u + (FRAC_ONE / 2)) >> crate::kernels::FRAC_BITS)
 }
 
 fn shape(prev: &[[i32; 3]], level: u32) -> (CellGeom, u32) {
@@ -34,8 +52,34 @@ fn shape(prev: &[[i32; 3]], level: u32) -> (CellGeom, u32) {
 }
 
 impl Field {
+    fn new(l: u32, root: CellGeom, nodes: Vec<[i32; 3]>) -> Field {
+        let mut f = Field { l, root, nodes, cells: Vec::new() };
+        if !f.nodes.is_empty() {
+            let m = f.m();
+            f.cells = (0..m * m * m)
+                .map(|c| {
+                    let corners = f.corners([c % m, (c / m) % m, c / (m * m)]);
+                    let mut e = CellEdges { lo: [0; 12], d: [0; 12] };
+                    for j in 0..4 {
+                        for a in 0..3 {
+                            e.lo[3 * j + a] = corners[2 * j][a];
+                            e.d[3 * j + a] = corners[2 * j + 1][a] - corners[2 * j][a];
+                        }
+                    }
+                    e
+                })
+                .collect();
+        }
+        f
+    }
+
     fn m(&self) -> usize {
         1 << self.l
+    }
+
+    /// The 8 node vectors of cell `c`, k = x | y<<1 | z<<2.
+    fn corners(&self, c: [usize; 3]) -> [[i32; 3]; 8] {
+        std::array::from_fn(|k| self.nodes[self.node(c[0] + (k & 1), c[1] + ((k >> 1) & 1), c[2] + ((k >> 2) & 1))])
     }
 
     /// The cell of `p` and `p`'s local coordinates in it (1/256ths).
@@ -59,14 +103,31 @@ impl Field {
         (k * n + j) * n + i
     }
 
-    /// The field's motion at previous-frame position `p` (lattice units).
+    /// The field's motion at previous-frame position `p` (lattice units): [`trilerp`] of the cell's
+    /// corners, computed from the cell's precomputed edges (the same integers, about half the work).
     #[inline]
     pub fn motion(&self, p: [i32; 3]) -> [i32; 3] {
         let (c, u) = self.locate(p);
-        let corners: [[i32; 3]; 8] = std::array::from_fn(|k| {
-            self.nodes[self.node(c[0] + (k & 1), c[1] + ((k >> 1) & 1), c[2] + ((k >> 2) & 1))]
-        });
-        trilerp(&corners, u)
+        let m = self.m();
+        let e = &self.cells[(c[2] * m + c[1]) * m + c[0]];
+        let mut x = [0i32; 12];
+        for i in 0..12 {
+            x[i] = lerp_d(e.lo[i], e.d[i], u[0]);
+        }
+        let mut out = [0i32; 3];
+        for a in 0..3 {
+            let f0 = lerp_d(x[a], x[3 + a] - x[a], u[1]);
+            let f1 = lerp_d(x[6 + a], x[9 + a] - x[6 + a], u[1]);
+            out[a] = lerp_d(f0, f1 - f0, u[2]);
+        }
+        out
+    }
+
+    /// The reference form of [`Field::motion`]: [`trilerp`] of the gathered corners.
+    #[cfg(test)]
+    fn motion_reference(&self, p: [i32; 3]) -> [i32; 3] {
+        let (c, u) = self.locate(p);
+        trilerp(&self.corners(c), u)
     }
 }
 
@@ -75,7 +136,7 @@ impl Field {
 /// operations: canonical.
 fn fit(prev: &[[i32; 3]], orig: &[[i32; 3]], level: u32) -> Vec<[f64; 3]> {
     let (root, l) = shape(prev, level);
-    let probe = Field { l, root, nodes: Vec::new() };
+    let probe = Field { l, root, nodes: Vec::new(), cells: Vec::new() };
     let n = probe.m() + 1;
     let g = n * n * n;
     let mut a = vec![0f64; g * g];
@@ -194,5 +255,35 @@ pub fn code_field<B: BitIo>(
         }
         nodes.push(v);
     }
-    Ok(Field { l, root, nodes })
+    Ok(Field::new(l, root, nodes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn motion_equals_trilerp_of_the_corners() {
+        let mut seed = 0x2545_f491u32;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        for level in 1..=MAX_LEVEL {
+            for scale in [3u32, 1 << 12, 1 << 21] {
+                let prev: Vec<[i32; 3]> =
+                    (0..300).map(|_| [0, 1, 2].map(|_| (rnd() % (1 << 20)) as i32 - (1 << 19))).collect();
+                let (root, l) = shape(&prev, level);
+                let n = (1usize << l) + 1;
+                let nodes: Vec<[i32; 3]> =
+                    (0..n * n * n).map(|_| [0, 1, 2].map(|_| (rnd() % (2 * scale)) as i32 - scale as i32)).collect();
+                let f = Field::new(l, root, nodes);
+                for p in &prev {
+                    assert_eq!(f.motion(*p), f.motion_reference(*p), "level {level} scale {scale} at {p:?}");
+                }
+            }
+        }
+    }
 }

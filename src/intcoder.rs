@@ -66,11 +66,18 @@ impl IntModel {
     }
 
     /// Codes a signed value in `[-(2^31 - 1), 2^31 - 1]`.
+    #[inline(always)]
     pub fn code<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
+        // The zero flag inline (the common case in every caller), the rest out of line.
         let is_zero = io.bit(&mut self.zero, value == 0);
         if is_zero {
             return 0;
         }
+        self.nonzero(io, value)
+    }
+
+    #[inline(never)]
+    fn nonzero<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
         let neg = io.bit(&mut self.sign, value < 0);
         let m = self.magnitude(io, value.unsigned_abs()) as i64;
         (if neg { -m } else { m }) as i32

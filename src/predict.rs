@@ -79,17 +79,8 @@ fn ctx_of(sum_abs: i64, n: i64) -> usize {
     }
     let q = 4 * sum_abs;
     let u = 3 * n;
-    if q < u {
-        0
-    } else if q < 3 * u {
-        1
-    } else if q < 7 * u {
-        2
-    } else if q < 17 * u {
-        3
-    } else {
-        4
-    }
+    // Branch-free: the bucket varies from vertex to vertex and would mispredict.
+    (q >= u) as usize + (q >= 3 * u) as usize + (q >= 7 * u) as usize + (q >= 17 * u) as usize
 }
 
 /// `ceil(2^32 / n)` for n in 1..=64: the mean of up to 64 neighbours without a division.
@@ -107,7 +98,10 @@ const RECIP: [u64; 65] = {
 /// for n <= 64 (within one of the rounded mean), `round_div(sum, n)` above.
 #[inline]
 pub fn mean(sum: i64, n: i64) -> i64 {
-    if n <= 64 {
+    if n <= 64 && sum.unsigned_abs() < 1 << 31 {
+        // The same value in 64 bits: |sum| * ceil(2^32/n) + 2^31 < 2^63.
+        (sum * RECIP[n as usize] as i64 + (1i64 << 31)) >> 32
+    } else if n <= 64 {
         ((sum as i128 * RECIP[n as usize] as i128 + (1i128 << 31)) >> 32) as i64
     } else {
         round_div(sum, n)
@@ -158,7 +152,7 @@ pub fn code_predict<B: BitIo>(
     for v in 0..n {
         let base = vel(v);
         let mut corr = [0i64; 3];
-        let mut cnt = 0i64;
+        let cnt: i64;
         let mut sabs = 0i64;
         let twin = models.twin.get(v).copied().unwrap_or(u32::MAX) as usize;
         if twin < v {
@@ -169,25 +163,19 @@ pub fn code_predict<B: BitIo>(
             sabs = rabs[twin] as i64;
             cnt = 1;
         } else if predictor > 0 {
-            for &nb in adj.neighbours(v) {
+            for &nb in adj.earlier(v) {
                 let nb = nb as usize;
-                if nb >= v {
-                    break; // rows are sorted: the rest are not decoded yet
-                }
                 for a in 0..3 {
                     corr[a] += excess[nb][a] as i64;
                 }
                 sabs += rabs[nb] as i64;
-                cnt += 1;
             }
+            cnt = adj.earlier(v).len() as i64;
         } else {
-            for &nb in adj.neighbours(v) {
-                if nb as usize >= v {
-                    break;
-                }
+            for &nb in adj.earlier(v) {
                 sabs += rabs[nb as usize] as i64;
-                cnt += 1;
             }
+            cnt = adj.earlier(v).len() as i64;
         }
         let mut pred = [0i32; 3];
         for a in 0..3 {

@@ -1,0 +1,46 @@
+//! Decode speed of `.hym` files on one core: the best of `--runs N` (default 15) full decodes, in
+//! vertex-frames per second, and a digest of the decoded output (to check that two builds decode
+//! alike). `cargo run --release --example decode_speed -- a.hym [b.hym ...]`
+use std::time::Instant;
+
+fn main() {
+    let mut runs = 15usize;
+    let mut files = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        if a == "--runs" {
+            runs = args.next().and_then(|n| n.parse().ok()).unwrap_or(runs);
+        } else {
+            files.push(a);
+        }
+    }
+    for f in files {
+        let bytes = match std::fs::read(&f) {
+            Ok(b) => b,
+            Err(e) => {
+                eprintln!("{f}: {e}");
+                std::process::exit(1);
+            }
+        };
+        let mut best = f64::INFINITY;
+        let mut vf = 0usize;
+        let mut digest = 0xcbf2_9ce4_8422_2325u64;
+        for _ in 0..runs {
+            let mut d = hymesh::Decoder::new(bytes.clone()).expect("valid stream");
+            let t = Instant::now();
+            let a = d.decode_all().expect("decodable stream");
+            best = best.min(t.elapsed().as_secs_f64());
+            vf = a.frames.len() * a.frames.first().map_or(0, Vec::len);
+            // FNV-1a over the decoded float32 bits, to compare the output of two builds.
+            digest = 0xcbf2_9ce4_8422_2325;
+            for x in a.frames.iter().flatten().flatten() {
+                digest = (digest ^ x.to_bits() as u64).wrapping_mul(0x100_0000_01b3);
+            }
+        }
+        println!(
+            "{f}: {:.2} M vertex-frames/s (best of {runs}: {:.4} s for {vf} vertex-frames), output digest {digest:016x}",
+            vf as f64 / best / 1e6,
+            best
+        );
+    }
+}
