@@ -110,9 +110,12 @@ impl Field {
         let (c, u) = self.locate(p);
         let m = self.m();
         let e = &self.cells[(c[2] * m + c[1]) * m + c[0]];
+        // Three groups of four lanes, a shape the compiler turns into vector instructions.
         let mut x = [0i32; 12];
-        for i in 0..12 {
-            x[i] = lerp_d(e.lo[i], e.d[i], u[0]);
+        for (xs, (lo, d)) in x.chunks_exact_mut(4).zip(e.lo.chunks_exact(4).zip(e.d.chunks_exact(4))) {
+            for i in 0..4 {
+                xs[i] = lerp_d(lo[i], d[i], u[0]);
+            }
         }
         let mut out = [0i32; 3];
         for a in 0..3 {

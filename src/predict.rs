@@ -108,6 +108,39 @@ pub fn mean(sum: i64, n: i64) -> i64 {
     }
 }
 
+/// Encoder: the residual of vertex `v` from prediction `pred`: the nearest lattice point, then the
+/// cheapest one toward the prediction that still meets the bound. Out of line, to keep the
+/// decoder's loop small.
+#[inline(never)]
+fn choose_residual(e: &PredictEnc<'_>, v: usize, pred: [i32; 3], step: i32) -> [i32; 3] {
+    let s = step as i64;
+    let o = e.orig[v];
+    let mut r = [0i32; 3];
+    for a in 0..3 {
+        r[a] = round_div(o[a] as i64 - pred[a] as i64, s) as i32;
+    }
+    let at = |r: [i32; 3]| [pred[0] + r[0] * step, pred[1] + r[1] * step, pred[2] + r[2] * step];
+    debug_assert!(within(at(r), o, e.r2));
+    let mut best = r;
+    let mut best_cost = r.iter().map(|x| x.unsigned_abs()).sum::<u32>();
+    for mask in 1..8u32 {
+        let mut c = r;
+        let mut changed = false;
+        for a in 0..3 {
+            if mask & (1 << a) != 0 && c[a] != 0 {
+                c[a] -= c[a].signum();
+                changed = true;
+            }
+        }
+        let cost = c.iter().map(|x| x.unsigned_abs()).sum::<u32>();
+        if changed && cost < best_cost && within(at(c), o, e.r2) {
+            best = c;
+            best_cost = cost;
+        }
+    }
+    best
+}
+
 /// Codes one predictive frame; returns the reconstruction. `prev2` is the frame before `prev` when
 /// the interval has one. Encoder: pass `enc`; decoder: `None`.
 #[allow(clippy::too_many_arguments)]
@@ -186,33 +219,7 @@ pub fn code_predict<B: BitIo>(
         // Encoder: nearest lattice point, then the cheapest one toward the prediction that still
         // meets the bound.
         let want: [i32; 3] = match enc.as_ref() {
-            Some(e) => {
-                let o = e.orig[v];
-                let mut r = [0i32; 3];
-                for a in 0..3 {
-                    r[a] = round_div(o[a] as i64 - pred[a] as i64, s) as i32;
-                }
-                let at = |r: [i32; 3]| [pred[0] + r[0] * step, pred[1] + r[1] * step, pred[2] + r[2] * step];
-                debug_assert!(within(at(r), o, e.r2));
-                let mut best = r;
-                let mut best_cost = r.iter().map(|x| x.unsigned_abs()).sum::<u32>();
-                for mask in 1..8u32 {
-                    let mut c = r;
-                    let mut changed = false;
-                    for a in 0..3 {
-                        if mask & (1 << a) != 0 && c[a] != 0 {
-                            c[a] -= c[a].signum();
-                            changed = true;
-                        }
-                    }
-                    let cost = c.iter().map(|x| x.unsigned_abs()).sum::<u32>();
-                    if changed && cost < best_cost && within(at(c), o, e.r2) {
-                        best = c;
-                        best_cost = cost;
-                    }
-                }
-                best
-            }
+            Some(e) => choose_residual(e, v, pred, step),
             None => [0; 3],
         };
         let mut r = [0i32; 3];
