@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::intra::{code_intra, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, OctreeModels};
-use crate::predict::{code_predict, code_twins, PredictModels};
+use crate::predict::{code_predict, code_twins, PredictModels, PredictScratch};
 use crate::rangecoder::RangeDecoder;
 
 struct State {
@@ -21,6 +21,7 @@ struct State {
     octree: OctreeModels,
     delta: DeltaModels,
     predict: PredictModels,
+    scratch: PredictScratch,
 }
 
 /// Decodes `.hym` streams, sequentially or by seeking to any frame through the key-frame index.
@@ -206,6 +207,7 @@ impl Decoder {
                     prev2: None,
                     octree: OctreeModels::default(),
                     delta: DeltaModels::default(),
+                    scratch: PredictScratch::default(),
                 })
             }
             kind => {
@@ -218,12 +220,16 @@ impl Decoder {
                     FrameKind::Delta => code_delta(&mut rd, &s.prev, None, &mut s.delta),
                     _ => {
                         let step = self.lattice.intra_step();
-                        code_predict(&mut rd, &s.prev, s.prev2.as_deref(), &self.adj, step, None, &mut s.predict)
+                        let (p2, models, scratch) = (s.prev2.as_deref(), &mut s.predict, &mut s.scratch);
+                        code_predict(&mut rd, &s.prev, p2, &self.adj, step, None, models, scratch)
                     }
                 };
                 rec.map(|rec| {
                     let prev = std::mem::replace(&mut s.prev, rec);
-                    State { next: f + 1, prev2: Some(prev), ..s }
+                    if let Some(old) = s.prev2.replace(prev) {
+                        s.scratch.spare = old;
+                    }
+                    State { next: f + 1, ..s }
                 })
             }
         };

@@ -18,7 +18,7 @@ use crate::field::MAX_LEVEL as FIELD_LEVELS;
 use crate::intra::{code_intra, intra_quantize, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
-use crate::predict::{code_predict, code_twins, PredictEnc, PredictModels};
+use crate::predict::{code_predict, code_twins, PredictEnc, PredictModels, PredictScratch};
 use crate::rangecoder::RangeEncoder;
 
 /// The guaranteed maximum error, as users state it.
@@ -649,7 +649,7 @@ impl IntervalCoder {
                             let mut m = models.predict.clone();
                             let mut enc = RangeEncoder::new();
                             let e = PredictEnc { orig, r2: ctx.lattice.r2, predictor: p, field };
-                            let rec = code_predict(&mut enc, prev, prev2, ctx.adj, step, Some(e), &mut m)
+                            let rec = code_predict(&mut enc, prev, prev2, ctx.adj, step, Some(e), &mut m, &mut PredictScratch::default())
                                 .expect("encoder input in range");
                             (enc.finish(), rec, m, p + 4 * field)
                         })

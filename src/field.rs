@@ -83,7 +83,7 @@ impl Field {
     }
 
     /// The cell of `p` and `p`'s local coordinates in it (1/256ths).
-    #[inline]
+    #[inline(always)]
     fn locate(&self, p: [i32; 3]) -> ([usize; 3], [i32; 3]) {
         let ch = self.root.h - self.l;
         let mut c = [0usize; 3];
@@ -105,7 +105,7 @@ impl Field {
 
     /// The field's motion at previous-frame position `p` (lattice units): [`trilerp`] of the cell's
     /// corners, computed from the cell's precomputed edges (the same integers, about half the work).
-    #[inline]
+    #[inline(always)]
     pub fn motion(&self, p: [i32; 3]) -> [i32; 3] {
         let (c, u) = self.locate(p);
         let m = self.m();

@@ -60,6 +60,16 @@ pub fn code_twins<B: BitIo>(io: &mut B, key: &[[i32; 3]], orig: Option<&[[i32; 3
         .collect()
 }
 
+/// Buffers [`code_predict`] reuses from frame to frame (a decoder keeps one per stream; the
+/// encoder can pass a fresh one). Their contents never carry over: only the allocations do.
+#[derive(Debug, Default)]
+pub struct PredictScratch {
+    excess: Vec<[i32; 3]>,
+    rabs: Vec<i32>,
+    /// A spare buffer for the next reconstruction (the decoder hands back the frame it drops).
+    pub spare: Vec<[i32; 3]>,
+}
+
 /// Encoder-side inputs of one predictive frame.
 pub struct PredictEnc<'a> {
     pub orig: &'a [[i32; 3]],
@@ -152,6 +162,7 @@ pub fn code_predict<B: BitIo>(
     step: i32,
     enc: Option<PredictEnc<'_>>,
     models: &mut PredictModels,
+    scratch: &mut PredictScratch,
 ) -> Result<Vec<[i32; 3]>, String> {
     let predictor = io.bits(enc.as_ref().map_or(0, |e| e.predictor), 2);
     if predictor >= PREDICTORS {
@@ -164,10 +175,16 @@ pub fn code_predict<B: BitIo>(
         None
     };
     let n = prev.len();
-    let mut rec: Vec<[i32; 3]> = Vec::with_capacity(n);
+    let mut rec = std::mem::take(&mut scratch.spare);
+    rec.clear();
+    rec.reserve(n);
     // Per decoded vertex: its motion minus its own base velocity, and its |residual| sum.
-    let mut excess: Vec<[i32; 3]> = Vec::with_capacity(n);
-    let mut rabs: Vec<i32> = Vec::with_capacity(n);
+    let excess = &mut scratch.excess;
+    let rabs = &mut scratch.rabs;
+    excess.clear();
+    rabs.clear();
+    excess.reserve(n);
+    rabs.reserve(n);
     let vel = |v: usize| -> [i32; 3] {
         let mut b = match (predictor, prev2) {
             (2, Some(p2)) => [prev[v][0] - p2[v][0], prev[v][1] - p2[v][1], prev[v][2] - p2[v][2]],
