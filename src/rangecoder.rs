@@ -177,16 +177,17 @@ impl<'a> RangeDecoder<'a> {
 
     #[inline]
     pub fn bit(&mut self, prob: &mut Prob) -> bool {
-        let bound = (self.range >> PROB_BITS) * prob.0 as u32;
-        let bit = if self.code < bound {
-            self.range = bound;
-            false
-        } else {
-            self.code -= bound;
-            self.range -= bound;
-            true
-        };
-        prob.update(bit);
+        // Branch-free: decoded bits are often unpredictable, and a mispredicted branch costs more
+        // than computing both outcomes.
+        let p = prob.0 as u32;
+        let bound = (self.range >> PROB_BITS) * p;
+        let bit = self.code >= bound;
+        let mask = (bit as u32).wrapping_neg();
+        self.code -= bound & mask;
+        self.range = (bound & !mask) | ((self.range - bound) & mask);
+        let up = p + ((PROB_ONE - p) >> ADAPT_SHIFT);
+        let down = p - (p >> ADAPT_SHIFT);
+        prob.0 = ((up & !mask) | (down & mask)) as u16;
         self.normalize();
         bit
     }
