@@ -173,6 +173,38 @@ impl Adjacency {
         Adjacency { start: out_start, below, list: out }
     }
 
+    /// The adjacency of the mesh with the copies of each vertex welded: `rep[v]` is the first copy of
+    /// `v` (`u32::MAX` or `v` itself: none). The row of a first copy holds the first copies of the
+    /// neighbours of all its copies; the rows of the other copies are empty.
+    pub fn welded(&self, rep: &[u32]) -> Adjacency {
+        let n = self.start.len() - 1;
+        let first = |x: usize| match rep.get(x) {
+            Some(&r) if (r as usize) < x => r as usize,
+            _ => x,
+        };
+        let mut rows: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for c in 0..n {
+            let r = first(c);
+            for &nb in self.neighbours(c) {
+                let f = first(nb as usize);
+                if f != r {
+                    rows[r].push(f as u32);
+                }
+            }
+        }
+        let mut start = vec![0u32; n + 1];
+        let mut below = Vec::with_capacity(n);
+        let mut list = Vec::with_capacity(self.list.len());
+        for (v, row) in rows.iter_mut().enumerate() {
+            row.sort_unstable();
+            row.dedup();
+            list.extend_from_slice(row);
+            below.push(start[v] + row.partition_point(|&x| (x as usize) < v) as u32);
+            start[v + 1] = list.len() as u32;
+        }
+        Adjacency { start, below, list }
+    }
+
     /// Neighbours of `v` with a smaller index (those a decoder going in index order already has),
     /// ascending.
     #[inline]

@@ -202,7 +202,7 @@ impl Decoder {
                 let step = self.lattice.intra_step();
                 code_intra(&mut rd, &self.adj, v, step, None, &mut intra).map(|rec| State {
                     next: f + 1,
-                    predict: PredictModels::with_twins(code_twins(&mut rd, &rec, None)),
+                    predict: PredictModels::with_twins(code_twins(&mut rd, &rec, None), &self.adj),
                     prev: rec,
                     prev2: None,
                     octree: OctreeModels::default(),

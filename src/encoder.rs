@@ -614,7 +614,7 @@ impl IntervalCoder {
                 let idx = intra_quantize(orig, step);
                 let rec = code_intra(&mut enc, ctx.adj, orig.len(), step, Some(&idx), &mut self.models.intra)
                     .expect("encoder input in range");
-                self.models.predict = PredictModels::with_twins(code_twins(&mut enc, &rec, Some(orig)));
+                self.models.predict = PredictModels::with_twins(code_twins(&mut enc, &rec, Some(orig)), ctx.adj);
                 let payload = enc.finish();
                 CodedFrame {
                     kind: FrameKind::Key,

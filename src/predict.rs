@@ -16,7 +16,9 @@ use crate::rangecoder::BitIo;
 
 /// Number of predictors; part of the format.
 pub const PREDICTORS: u32 = 3;
-const CTX: usize = 6;
+const CTX: usize = 7;
+/// The context of a twin's residual: its copy predicts it, so it is nearly always zero.
+const TWIN_CTX: usize = 6;
 
 /// Adaptive contexts of the predictive coder, kept across the frames of a key-frame interval.
 #[derive(Clone, Debug, Default)]
@@ -26,13 +28,17 @@ pub struct PredictModels {
     /// Per vertex, the first vertex before it at the same place in the key frame (`u32::MAX`: none).
     /// Vertices split by normals or UV seams move together; a twin predicts from its first copy.
     twin: std::sync::Arc<Vec<u32>>,
+    /// With twins: the mesh adjacency with each vertex's copies welded (`Adjacency::welded`), so
+    /// that a vertex on a seam is predicted from the neighbours of all its copies.
+    welded: Option<std::sync::Arc<Adjacency>>,
 }
 
 impl PredictModels {
-    /// Fresh models for the interval that starts with a key frame whose reconstruction is `key`, and
-    /// the key frame's twin flags (coded right after it, `code_twins`).
-    pub fn with_twins(twin: Vec<u32>) -> Self {
-        PredictModels { twin: std::sync::Arc::new(twin), ..Default::default() }
+    /// Fresh models for the interval that starts with a key frame, from the key frame's twin flags
+    /// (coded right after it, `code_twins`) and the mesh adjacency.
+    pub fn with_twins(twin: Vec<u32>, adj: &Adjacency) -> Self {
+        let welded = twin.iter().any(|&t| t != u32::MAX).then(|| std::sync::Arc::new(adj.welded(&twin)));
+        PredictModels { twin: std::sync::Arc::new(twin), welded, ..Default::default() }
     }
 }
 
@@ -85,7 +91,7 @@ pub struct PredictEnc<'a> {
 #[inline]
 fn ctx_of(sum_abs: i64, n: i64) -> usize {
     if n == 0 {
-        return CTX - 1;
+        return 5;
     }
     let q = 4 * sum_abs;
     let u = 3 * n;
@@ -199,6 +205,8 @@ pub fn code_predict<B: BitIo>(
         b
     };
     let s = step as i64;
+    // Neighbours: across seams when the interval has twins.
+    let adj: &Adjacency = models.welded.as_deref().unwrap_or(adj);
     for v in 0..n {
         let base = vel(v);
         let mut corr = [0i64; 3];
@@ -232,7 +240,7 @@ pub fn code_predict<B: BitIo>(
             let c = if cnt > 0 { mean(corr[a], cnt) } else { 0 };
             pred[a] = (prev[v][a] as i64 + base[a] as i64 + c).clamp(-(1 << 29), 1 << 29) as i32;
         }
-        let ctx = ctx_of(sabs, cnt);
+        let ctx = if twin < v { TWIN_CTX } else { ctx_of(sabs, cnt) };
         // Encoder: nearest lattice point, then the cheapest one toward the prediction that still
         // meets the bound.
         let want: [i32; 3] = match enc.as_ref() {
