@@ -13,6 +13,8 @@ use crate::rangecoder::BitIo;
 
 /// Largest field level; part of the format (level 0: no field).
 pub const MAX_LEVEL: u32 = 3;
+/// Raw bits of the level in a predictive frame's header; part of the format.
+pub const LEVEL_BITS: u32 = 2;
 
 /// Adaptive contexts of the field's vectors.
 #[derive(Clone, Debug, Default)]
@@ -181,11 +183,15 @@ fn fit(prev: &[[i32; 3]], orig: &[[i32; 3]], level: u32) -> Vec<[f64; 3]> {
             b[i][x] += lambda * mean[x];
         }
     }
-    // Cholesky in place (lower triangle).
+    // Cholesky in place (lower triangle). Nodes couple only with nodes of the same cells, whose
+    // indices differ by at most `n*n + n + 1`: the matrix and its factor are banded, and the loops
+    // skip the entries outside the band, which are exact zeros (the same values as a dense solve).
+    let bw = n * n + n + 1;
     for i in 0..g {
-        for j in 0..=i {
+        let lo = i.saturating_sub(bw);
+        for j in lo..=i {
             let mut s = a[i * g + j];
-            for k in 0..j {
+            for k in lo.max(j.saturating_sub(bw))..j {
                 s -= a[i * g + k] * a[j * g + k];
             }
             if i == j {
@@ -203,14 +209,14 @@ fn fit(prev: &[[i32; 3]], orig: &[[i32; 3]], level: u32) -> Vec<[f64; 3]> {
         let mut y = vec![0f64; g];
         for i in 0..g {
             let mut s = b[i][x];
-            for k in 0..i {
+            for k in i.saturating_sub(bw)..i {
                 s -= a[i * g + k] * y[k];
             }
             y[i] = s / a[i * g + i];
         }
         for i in (0..g).rev() {
             let mut s = y[i];
-            for k in i + 1..g {
+            for k in i + 1..(i + bw + 1).min(g) {
                 s -= a[k * g + i] * m[k][x];
             }
             m[i][x] = s / a[i * g + i];

@@ -174,7 +174,10 @@ pub fn code_predict<B: BitIo>(
     if predictor >= PREDICTORS {
         return Err(format!("unknown predictor {predictor}"));
     }
-    let level = io.bits(enc.as_ref().map_or(0, |e| e.field), 2);
+    let level = io.bits(enc.as_ref().map_or(0, |e| e.field), crate::field::LEVEL_BITS);
+    if level > crate::field::MAX_LEVEL {
+        return Err(format!("unknown field level {level}"));
+    }
     let field = if level > 0 {
         Some(code_field(io, prev, level, step, enc.as_ref().map(|e| e.orig), &mut models.field)?)
     } else {
