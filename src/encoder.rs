@@ -640,7 +640,7 @@ impl IntervalCoder {
                 };
                 let run_predict = || {
                     // Predictor x field level, all tried (in parallel on the CPU).
-                    let preds: Vec<(u32, u32)> = (if prev2.is_some() { 1..=2 } else { 1..=1 })
+                    let preds: Vec<(u32, u32)> = (if prev2.is_some() { 1..=3 } else { 1..=1 })
                         .flat_map(|p| (0..=FIELD_LEVELS).map(move |f| (p, f)))
                         .collect();
                     preds

@@ -15,7 +15,7 @@ use crate::lattice::{round_div, within};
 use crate::rangecoder::BitIo;
 
 /// Number of predictors; part of the format.
-pub const PREDICTORS: u32 = 3;
+pub const PREDICTORS: u32 = 4;
 const CTX: usize = 7;
 /// The context of a twin's residual: its copy predicts it, so it is nearly always zero.
 const TWIN_CTX: usize = 6;
@@ -194,9 +194,36 @@ pub fn code_predict<B: BitIo>(
     rabs.clear();
     excess.reserve(n);
     rabs.reserve(n);
+    // Predictor 3: the velocity averaged over the vertex and its neighbours (less quantization noise).
+    let smooth: Vec<[i32; 3]> = match (predictor, prev2) {
+        (3, Some(p2)) => {
+            let wadj: &Adjacency = models.welded.as_deref().unwrap_or(adj);
+            let d = |u: usize| [0, 1, 2].map(|a| (prev[u][a] - p2[u][a]) as i64);
+            (0..n)
+                .map(|v| {
+                    // A copy takes its first copy's welded neighbourhood (its own row is empty).
+                    let v = match models.twin.get(v) {
+                        Some(&t) if (t as usize) < v => t as usize,
+                        _ => v,
+                    };
+                    let mut s = d(v);
+                    let nb = wadj.neighbours(v);
+                    for &u in nb {
+                        let x = d(u as usize);
+                        for a in 0..3 {
+                            s[a] += x[a];
+                        }
+                    }
+                    s.map(|x| mean(x, nb.len() as i64 + 1) as i32)
+                })
+                .collect()
+        }
+        _ => Vec::new(),
+    };
     let vel = |v: usize| -> [i32; 3] {
         let mut b = match (predictor, prev2) {
             (2, Some(p2)) => [prev[v][0] - p2[v][0], prev[v][1] - p2[v][1], prev[v][2] - p2[v][2]],
+            (3, Some(_)) => smooth[v],
             _ => [0; 3],
         };
         if let Some(f) = field.as_ref() {
