@@ -649,8 +649,17 @@ impl IntervalCoder {
                             let mut m = models.predict.clone();
                             let mut enc = RangeEncoder::new();
                             let e = PredictEnc { orig, r2: ctx.lattice.r2, predictor: p, field };
-                            let rec = code_predict(&mut enc, prev, prev2, ctx.adj, step, Some(e), &mut m, &mut PredictScratch::default())
-                                .expect("encoder input in range");
+                            let rec = code_predict(
+                                &mut enc,
+                                prev,
+                                prev2,
+                                ctx.adj,
+                                step,
+                                Some(e),
+                                &mut m,
+                                &mut PredictScratch::default(),
+                            )
+                            .expect("encoder input in range");
                             (enc.finish(), rec, m, p + 4 * field)
                         })
                         .collect::<Vec<_>>()

@@ -74,6 +74,8 @@ pub struct PredictScratch {
     rabs: Vec<i32>,
     /// A spare buffer for the next reconstruction (the decoder hands back the frame it drops).
     pub spare: Vec<[i32; 3]>,
+    vel: Vec<[i32; 3]>,
+    smooth: Vec<[i32; 3]>,
 }
 
 /// Encoder-side inputs of one predictive frame.
@@ -195,31 +197,12 @@ pub fn code_predict<B: BitIo>(
     excess.reserve(n);
     rabs.reserve(n);
     // Predictor 3: the velocity averaged over the vertex and its neighbours (less quantization noise).
-    let smooth: Vec<[i32; 3]> = match (predictor, prev2) {
-        (3, Some(p2)) => {
-            let wadj: &Adjacency = models.welded.as_deref().unwrap_or(adj);
-            let d = |u: usize| [0, 1, 2].map(|a| (prev[u][a] - p2[u][a]) as i64);
-            (0..n)
-                .map(|v| {
-                    // A copy takes its first copy's welded neighbourhood (its own row is empty).
-                    let v = match models.twin.get(v) {
-                        Some(&t) if (t as usize) < v => t as usize,
-                        _ => v,
-                    };
-                    let mut s = d(v);
-                    let nb = wadj.neighbours(v);
-                    for &u in nb {
-                        let x = d(u as usize);
-                        for a in 0..3 {
-                            s[a] += x[a];
-                        }
-                    }
-                    s.map(|x| mean(x, nb.len() as i64 + 1) as i32)
-                })
-                .collect()
-        }
-        _ => Vec::new(),
-    };
+    let mut smooth = std::mem::take(&mut scratch.smooth);
+    smooth.clear();
+    if let (3, Some(p2)) = (predictor, prev2) {
+        let wadj: &Adjacency = models.welded.as_deref().unwrap_or(adj);
+        smooth_velocity(prev, p2, wadj, &models.twin, &mut scratch.vel, &mut smooth);
+    }
     let vel = |v: usize| -> [i32; 3] {
         let mut b = match (predictor, prev2) {
             (2, Some(p2)) => [prev[v][0] - p2[v][0], prev[v][1] - p2[v][1], prev[v][2] - p2[v][2]],
@@ -296,5 +279,39 @@ pub fn code_predict<B: BitIo>(
                 as i32,
         );
     }
+    scratch.smooth = smooth;
     Ok(rec)
+}
+
+/// Predictor 3's base velocity: per vertex, the mean of `prev - p2` over the vertex and its
+/// neighbours in `adj` (`mean`, part of the format); a copy (`twin[v] < v`) takes its first copy's.
+fn smooth_velocity(
+    prev: &[[i32; 3]],
+    p2: &[[i32; 3]],
+    adj: &Adjacency,
+    twin: &[u32],
+    vel: &mut Vec<[i32; 3]>,
+    out: &mut Vec<[i32; 3]>,
+) {
+    vel.clear();
+    vel.extend(prev.iter().zip(p2).map(|(p, q)| [p[0] - q[0], p[1] - q[1], p[2] - q[2]]));
+    out.clear();
+    out.reserve(prev.len());
+    for v in 0..prev.len() {
+        if let Some(&t) = twin.get(v).filter(|&&t| (t as usize) < v) {
+            let first = out[t as usize];
+            out.push(first);
+            continue;
+        }
+        let mut s = vel[v].map(|x| x as i64);
+        let nb = adj.neighbours(v);
+        for &u in nb {
+            let x = vel[u as usize];
+            for a in 0..3 {
+                s[a] += x[a] as i64;
+            }
+        }
+        let k = nb.len() as i64 + 1;
+        out.push([mean(s[0], k) as i32, mean(s[1], k) as i32, mean(s[2], k) as i32]);
+    }
 }
