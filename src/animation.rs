@@ -182,27 +182,48 @@ impl Adjacency {
             Some(&r) if (r as usize) < x => r as usize,
             _ => x,
         };
-        let mut rows: Vec<Vec<u32>> = vec![Vec::new(); n];
+        // Counting sort of the (first copy, first copy of a neighbour) pairs into rows, then each row
+        // sorted and deduplicated in place: no per-row allocation.
+        let mut start = vec![0u32; n + 1];
+        for c in 0..n {
+            let r = first(c);
+            start[r + 1] += self.neighbours(c).iter().filter(|&&nb| first(nb as usize) != r).count() as u32;
+        }
+        for v in 0..n {
+            start[v + 1] += start[v];
+        }
+        let mut fill = start.clone();
+        let mut list = vec![0u32; start[n] as usize];
         for c in 0..n {
             let r = first(c);
             for &nb in self.neighbours(c) {
                 let f = first(nb as usize);
                 if f != r {
-                    rows[r].push(f as u32);
+                    list[fill[r] as usize] = f as u32;
+                    fill[r] += 1;
                 }
             }
         }
-        let mut start = vec![0u32; n + 1];
+        drop(fill);
+        let mut out_start = vec![0u32; n + 1];
         let mut below = Vec::with_capacity(n);
-        let mut list = Vec::with_capacity(self.list.len());
-        for (v, row) in rows.iter_mut().enumerate() {
-            row.sort_unstable();
-            row.dedup();
-            list.extend_from_slice(row);
-            below.push(start[v] + row.partition_point(|&x| (x as usize) < v) as u32);
-            start[v + 1] = list.len() as u32;
+        let mut w = 0usize;
+        for v in 0..n {
+            let (a, b) = (start[v] as usize, start[v + 1] as usize);
+            list[a..b].sort_unstable();
+            let row_start = w;
+            for i in a..b {
+                if i == a || list[i] != list[i - 1] {
+                    list[w] = list[i];
+                    w += 1;
+                }
+            }
+            below.push(row_start as u32 + list[row_start..w].partition_point(|&x| (x as usize) < v) as u32);
+            out_start[v + 1] = w as u32;
         }
-        Adjacency { start, below, list }
+        list.truncate(w);
+        list.shrink_to_fit();
+        Adjacency { start: out_start, below, list }
     }
 
     /// Neighbours of `v` with a smaller index (those a decoder going in index order already has),

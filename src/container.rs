@@ -8,7 +8,9 @@ use crate::error::{Error, Result};
 /// First 8 bytes of every `.hym` file.
 pub const MAGIC: [u8; 8] = [0x89, b'H', b'Y', b'M', b'\r', b'\n', 0x1A, b'\n'];
 /// Format version written by this build.
-pub const VERSION: u16 = 1;
+/// Format version. 2: predictive frames weld twins, give twins their own context and have the
+/// smoothed-velocity predictor (version 1 was a development format and is not read).
+pub const VERSION: u16 = 2;
 /// Last 4 bytes of every `.hym` file.
 pub const TRAILER_MAGIC: [u8; 4] = *b"HYMI";
 /// Limits on counts (checked before any allocation they size).

@@ -3,10 +3,13 @@
 //! Each vertex, in index order, is predicted from what the decoder already has: its position in the
 //! previous frame, plus (predictor 1) the mean motion of its mesh neighbours already decoded in this
 //! frame, or (predictor 2) its own velocity over the last two frames corrected by its decoded
-//! neighbours' change of velocity (a Dynapack-style space-time predictor). The residual is quantized
-//! per axis at the intra step, choosing among the lattice points that meet the bound the one with the
+//! neighbours' change of velocity (a Dynapack-style space-time predictor), or (predictor 3) the same
+//! with the velocity averaged over the vertex's one-ring, which removes most of the quantization
+//! noise that a single vertex's velocity carries. Copies of a vertex split by seams (twins) are
+//! welded: a vertex on a seam sees the neighbours of all its copies. The residual is quantized per
+//! axis at the intra step, choosing among the lattice points that meet the bound the one with the
 //! smallest residual (the guarantee is a ball, not a cube), and coded with adaptive models whose
-//! context is the size of the neighbours' residuals.
+//! context is the size of the neighbours' residuals (twins have their own).
 
 use crate::animation::Adjacency;
 use crate::field::{code_field, FieldModels};

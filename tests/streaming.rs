@@ -139,5 +139,9 @@ fn streaming_memory_is_bounded() {
         peak >> 10,
         peak as f64 / frame_bytes as f64
     );
-    assert!(peak < 16 * frame_bytes, "decoder peak {peak} bytes");
+    // What the decoder holds is per vertex, not per frame of the sequence: the triangles and two
+    // adjacencies (the mesh's and, with twins, the welded one), the last two frames, the predictive
+    // coder's buffers (excess, velocities, the spare frame) and the frame it returns: about 17 frames'
+    // worth of 12-byte vertices here.
+    assert!(peak < 24 * frame_bytes, "decoder peak {peak} bytes");
 }
