@@ -238,3 +238,32 @@ impl Adjacency {
         &self.list[self.start[v] as usize..self.start[v + 1] as usize]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn welding_joins_the_neighbourhoods_of_copies() {
+        // Two triangles that share the edge 1-2 in space, but the second uses copies 3 (of 1) and
+        // 4 (of 2): a seam.
+        let adj = Adjacency::new(6, &[[0, 1, 2], [3, 5, 4]]);
+        assert_eq!(adj.neighbours(1), &[0, 2]);
+        assert_eq!(adj.earlier(5), &[3, 4]);
+        let rep = [u32::MAX, u32::MAX, u32::MAX, 1, 2, u32::MAX];
+        let w = adj.welded(&rep);
+        assert_eq!(w.neighbours(0), &[1, 2]);
+        assert_eq!(w.neighbours(1), &[0, 2, 5]);
+        assert_eq!(w.neighbours(2), &[0, 1, 5]);
+        assert!(w.neighbours(3).is_empty() && w.neighbours(4).is_empty());
+        assert_eq!(w.neighbours(5), &[1, 2]);
+        assert_eq!(w.earlier(5), &[1, 2]);
+        assert_eq!(w.earlier(2), &[0, 1]);
+        // No copies: the same rows.
+        let same = adj.welded(&[u32::MAX; 6]);
+        for v in 0..6 {
+            assert_eq!(same.neighbours(v), adj.neighbours(v));
+            assert_eq!(same.earlier(v), adj.earlier(v));
+        }
+    }
+}
