@@ -116,6 +116,15 @@ pub struct ViewerApp {
     screenshot: Option<Screenshot>,
     notify: Arc<dyn Fn() + Send + Sync>,
     persist: bool,
+    /// A file dialog open on its own thread (the UI keeps running): what it is for, and its answer.
+    dialog: Option<(Pick, Receiver<Option<PathBuf>>)>,
+}
+
+/// What a file dialog picks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Pick {
+    Stream,
+    Original,
 }
 
 impl ViewerApp {
@@ -168,6 +177,7 @@ impl ViewerApp {
             }),
             notify: Arc::new(move || ctx.request_repaint()),
             persist: !launch.no_persist,
+            dialog: None,
         };
         if let Some(p) = &launch.stream {
             app.open_stream(p);
@@ -229,6 +239,46 @@ impl ViewerApp {
             notify();
         });
         self.original = Original::Loading { path: path.to_path_buf(), rx };
+    }
+
+    /// Opens the desktop's file dialog on its own thread, so that playback and redraws go on: rfd
+    /// asks the XDG desktop portal, or runs zenity where no portal answers (a bare X server).
+    fn browse(&mut self, pick: Pick) {
+        let (tx, rx) = mpsc::channel();
+        let notify = Arc::clone(&self.notify);
+        std::thread::spawn(move || {
+            let dialog = match pick {
+                Pick::Stream => rfd::FileDialog::new().add_filter("hymesh stream", &["hym"]),
+                Pick::Original => rfd::FileDialog::new().add_filter("animation", &["pc2", "obj", "gltf", "glb"]),
+            };
+            let _ = tx.send(dialog.pick_file());
+            notify();
+        });
+        self.dialog = Some((pick, rx));
+    }
+
+    /// Acts on a file dialog's answer (nothing when it was cancelled).
+    fn poll_dialog(&mut self) {
+        let Some((pick, rx)) = &self.dialog else { return };
+        let pick = *pick;
+        let answer = match rx.try_recv() {
+            Ok(a) => a,
+            Err(mpsc::TryRecvError::Empty) => return,
+            Err(mpsc::TryRecvError::Disconnected) => None,
+        };
+        self.dialog = None;
+        if let Some(p) = answer {
+            match pick {
+                Pick::Stream => {
+                    self.stream_text = p.display().to_string();
+                    self.open_stream(&p);
+                }
+                Pick::Original => {
+                    self.original_text = p.display().to_string();
+                    self.load_original(&p);
+                }
+            }
+        }
     }
 
     fn poll_original(&mut self) {
@@ -398,12 +448,9 @@ impl ViewerApp {
                 let p = PathBuf::from(self.stream_text.trim());
                 self.open_stream(&p);
             }
-            if ui.button("Browse…").on_hover_text("choose a .hym file").clicked() {
-                // The desktop's file dialog (XDG portal); `None` when cancelled or when none is running.
-                if let Some(p) = rfd::FileDialog::new().add_filter("hymesh stream", &["hym"]).pick_file() {
-                    self.stream_text = p.display().to_string();
-                    self.open_stream(&p);
-                }
+            let free = self.dialog.is_none();
+            if ui.add_enabled(free, egui::Button::new("Browse…")).on_hover_text("choose a .hym file").clicked() {
+                self.browse(Pick::Stream);
             }
             ui.separator();
             ui.label("Original");
@@ -417,13 +464,16 @@ impl ViewerApp {
                 let p = PathBuf::from(self.original_text.trim());
                 self.load_original(&p);
             }
-            if ui.button("Browse…").on_hover_text("choose a .pc2, .obj, .gltf or .glb file").clicked() {
-                if let Some(p) =
-                    rfd::FileDialog::new().add_filter("animation", &["pc2", "obj", "gltf", "glb"]).pick_file()
-                {
-                    self.original_text = p.display().to_string();
-                    self.load_original(&p);
-                }
+            if ui
+                .add_enabled(free, egui::Button::new("Browse…"))
+                .on_hover_text("choose a .pc2, .obj, .gltf or .glb file")
+                .clicked()
+            {
+                self.browse(Pick::Original);
+            }
+            if !free {
+                ui.spinner();
+                ui.label("choosing a file…");
             }
             if !matches!(self.original, Original::None) && ui.button("Clear").clicked() {
                 self.original = Original::None;
@@ -945,6 +995,7 @@ impl eframe::App for ViewerApp {
         let now = ctx.input(|i| i.time);
         self.handle_dropped_files(&ctx);
         self.poll_original();
+        self.poll_dialog();
         self.handle_keys(&ctx);
         self.update_frame(now);
 
