@@ -612,7 +612,7 @@ impl IntervalCoder {
             None => {
                 let mut enc = RangeEncoder::new();
                 let idx = intra_quantize(orig, step);
-                let rec = code_intra(&mut enc, ctx.adj, orig.len(), step, Some(&idx), &mut self.models.intra)
+                let rec = code_intra(&mut enc, ctx.adj, orig.len(), step, Some((&idx, orig)), &mut self.models.intra)
                     .expect("encoder input in range");
                 self.models.predict = PredictModels::with_twins(code_twins(&mut enc, &rec, Some(orig)), ctx.adj);
                 let payload = enc.finish();

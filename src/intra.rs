@@ -2,7 +2,9 @@
 //! spatial prediction from already-decoded mesh neighbours, adaptive arithmetic coding.
 //!
 //! Vertex `v` is predicted by the mean of its neighbours with a smaller index (all decoded before
-//! it), or by vertex `v - 1` when it has none; the quantized residual is coded per axis.
+//! it), or by vertex `v - 1` when it has none; the quantized residual is coded per axis. A vertex at
+//! exactly the position of an earlier one (a copy split by a normal or UV seam) is coded as a copy:
+//! one flag and the distance back to the latest such vertex.
 
 use crate::animation::Adjacency;
 use crate::intcoder::IntModel;
@@ -13,6 +15,10 @@ use crate::rangecoder::BitIo;
 #[derive(Clone, Debug, Default)]
 pub struct IntraModels {
     resid: [[IntModel; 3]; 2],
+    /// "A copy of an earlier vertex", by whether the vertex before was one.
+    copy: [crate::rangecoder::Prob; 2],
+    /// How far back the copied vertex is, minus one.
+    back: IntModel,
 }
 
 /// Quantizes a snapped frame to the intra grid of step `step` (indices, not positions).
@@ -21,18 +27,38 @@ pub fn intra_quantize(orig: &[[i32; 3]], step: i32) -> Vec<[i32; 3]> {
 }
 
 /// Codes the grid indices of one key frame; returns the reconstructed lattice positions.
-/// Encoder: `indices` holds the frame's indices. Decoder: pass `None`.
+/// Encoder: pass the frame's indices and its snapped positions (copies are vertices whose snapped
+/// positions are equal). Decoder: pass `None`.
 pub fn code_intra<B: BitIo>(
     io: &mut B,
     adj: &Adjacency,
     vertex_count: usize,
     step: i32,
-    indices: Option<&[[i32; 3]]>,
+    enc: Option<(&[[i32; 3]], &[[i32; 3]])>,
     models: &mut IntraModels,
 ) -> Result<Vec<[i32; 3]>, String> {
+    let indices = enc.map(|e| e.0);
     let limit = (crate::lattice::MAX_COORD * 2 / step as i64) as i32;
     let mut q = vec![[0i32; 3]; vertex_count];
+    // Encoder: the latest vertex at each snapped position.
+    let mut latest: std::collections::HashMap<[i32; 3], usize> = std::collections::HashMap::new();
+    let mut was_copy = false;
     for v in 0..vertex_count {
+        if v > 0 {
+            let earlier = enc.and_then(|(_, orig)| latest.insert(orig[v], v));
+            let is_copy = io.bit(&mut models.copy[was_copy as usize], earlier.is_some());
+            was_copy = is_copy;
+            if is_copy {
+                let back = models.back.code_unsigned(io, earlier.map_or(0, |w| (v - w - 1) as u32)) as usize;
+                if back >= v {
+                    return Err(format!("vertex {v}: copy of vertex {} before the first", v as i64 - back as i64 - 1));
+                }
+                q[v] = q[v - back - 1];
+                continue;
+            }
+        } else if let Some((_, orig)) = enc {
+            latest.insert(orig[0], 0);
+        }
         let mut sum = [0i64; 3];
         let mut n = 0i64;
         for &nb in adj.neighbours(v) {
