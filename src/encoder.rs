@@ -15,7 +15,7 @@ use crate::container::{FrameKind, Header, Writer};
 use crate::delta::{choose_depth, code_delta, delta_range, DeltaModels, DeltaParams};
 use crate::error::{Error, Result};
 use crate::field::MAX_LEVEL as FIELD_LEVELS;
-use crate::intra::{code_intra, intra_quantize, IntraModels};
+use crate::intra::{code_intra, intra_quantize, IntraEnc, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
 use crate::predict::{code_predict, code_twins, PredictEnc, PredictModels, PredictScratch};
@@ -612,8 +612,15 @@ impl IntervalCoder {
             None => {
                 let mut enc = RangeEncoder::new();
                 let idx = intra_quantize(orig, step);
-                let rec = code_intra(&mut enc, ctx.adj, orig.len(), step, Some((&idx, orig)), &mut self.models.intra)
-                    .expect("encoder input in range");
+                let rec = code_intra(
+                    &mut enc,
+                    ctx.adj,
+                    orig.len(),
+                    step,
+                    Some(IntraEnc { indices: &idx, orig }),
+                    &mut self.models.intra,
+                )
+                .expect("encoder input in range");
                 self.models.predict = PredictModels::with_twins(code_twins(&mut enc, &rec, Some(orig)), ctx.adj);
                 let payload = enc.finish();
                 CodedFrame {

@@ -26,6 +26,13 @@ pub fn intra_quantize(orig: &[[i32; 3]], step: i32) -> Vec<[i32; 3]> {
     orig.iter().map(|o| o.map(|c| round_div(c as i64, step as i64) as i32)).collect()
 }
 
+/// Encoder-side inputs of a key frame: its grid indices and its snapped positions.
+#[derive(Clone, Copy)]
+pub struct IntraEnc<'a> {
+    pub indices: &'a [[i32; 3]],
+    pub orig: &'a [[i32; 3]],
+}
+
 /// Codes the grid indices of one key frame; returns the reconstructed lattice positions.
 /// Encoder: pass the frame's indices and its snapped positions (copies are vertices whose snapped
 /// positions are equal). Decoder: pass `None`.
@@ -34,10 +41,10 @@ pub fn code_intra<B: BitIo>(
     adj: &Adjacency,
     vertex_count: usize,
     step: i32,
-    enc: Option<(&[[i32; 3]], &[[i32; 3]])>,
+    enc: Option<IntraEnc<'_>>,
     models: &mut IntraModels,
 ) -> Result<Vec<[i32; 3]>, String> {
-    let indices = enc.map(|e| e.0);
+    let indices = enc.map(|e| e.indices);
     let limit = (crate::lattice::MAX_COORD * 2 / step as i64) as i32;
     let mut q = vec![[0i32; 3]; vertex_count];
     // Encoder: the latest vertex at each snapped position.
@@ -45,7 +52,7 @@ pub fn code_intra<B: BitIo>(
     let mut was_copy = false;
     for v in 0..vertex_count {
         if v > 0 {
-            let earlier = enc.and_then(|(_, orig)| latest.insert(orig[v], v));
+            let earlier = enc.and_then(|e| latest.insert(e.orig[v], v));
             let is_copy = io.bit(&mut models.copy[was_copy as usize], earlier.is_some());
             was_copy = is_copy;
             if is_copy {
@@ -56,8 +63,8 @@ pub fn code_intra<B: BitIo>(
                 q[v] = q[v - back - 1];
                 continue;
             }
-        } else if let Some((_, orig)) = enc {
-            latest.insert(orig[0], 0);
+        } else if let Some(e) = enc {
+            latest.insert(e.orig[0], 0);
         }
         let mut sum = [0i64; 3];
         let mut n = 0i64;
