@@ -26,6 +26,9 @@ pub fn intra_quantize(orig: &[[i32; 3]], step: i32) -> Vec<[i32; 3]> {
     orig.iter().map(|o| o.map(|c| round_div(c as i64, step as i64) as i32)).collect()
 }
 
+/// How far back the encoder looks for a vertex to copy (encoder choice, not part of the format).
+const MAX_COPY_BACK: usize = 8;
+
 /// Encoder-side inputs of a key frame: its grid indices and its snapped positions.
 #[derive(Clone, Copy)]
 pub struct IntraEnc<'a> {
@@ -51,21 +54,6 @@ pub fn code_intra<B: BitIo>(
     let mut latest: std::collections::HashMap<[i32; 3], usize> = std::collections::HashMap::new();
     let mut was_copy = false;
     for v in 0..vertex_count {
-        if v > 0 {
-            let earlier = enc.and_then(|e| latest.insert(e.orig[v], v));
-            let is_copy = io.bit(&mut models.copy[was_copy as usize], earlier.is_some());
-            was_copy = is_copy;
-            if is_copy {
-                let back = models.back.code_unsigned(io, earlier.map_or(0, |w| (v - w - 1) as u32)) as usize;
-                if back >= v {
-                    return Err(format!("vertex {v}: copy of vertex {} before the first", v as i64 - back as i64 - 1));
-                }
-                q[v] = q[v - back - 1];
-                continue;
-            }
-        } else if let Some(e) = enc {
-            latest.insert(e.orig[0], 0);
-        }
         let mut sum = [0i64; 3];
         let mut n = 0i64;
         for &nb in adj.neighbours(v) {
@@ -84,6 +72,26 @@ pub fn code_intra<B: BitIo>(
         } else {
             [0; 3]
         };
+        if v > 0 {
+            // Encoder: a copy of a vertex a few back, unless the prediction is exact already (a
+            // distant copy, or one that the prediction gets right, costs more to point at than the
+            // vertex costs to code: distinct vertices snap to one lattice point at coarse thresholds).
+            let earlier = enc
+                .and_then(|e| latest.insert(e.orig[v], v))
+                .filter(|&w| v - w <= MAX_COPY_BACK && indices.is_some_and(|ix| ix[v] != pred));
+            let is_copy = io.bit(&mut models.copy[was_copy as usize], earlier.is_some());
+            was_copy = is_copy;
+            if is_copy {
+                let back = models.back.code_unsigned(io, earlier.map_or(0, |w| (v - w - 1) as u32)) as usize;
+                if back >= v {
+                    return Err(format!("vertex {v}: copy of vertex {} before the first", v as i64 - back as i64 - 1));
+                }
+                q[v] = q[v - back - 1];
+                continue;
+            }
+        } else if let Some(e) = enc {
+            latest.insert(e.orig[0], 0);
+        }
         for a in 0..3 {
             let want = indices.map_or(0, |ix| ix[v][a].wrapping_sub(pred[a]));
             let r = models.resid[ctx][a].code(io, want);
