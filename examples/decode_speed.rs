@@ -23,20 +23,23 @@ fn main() {
             }
         };
         let mut best = f64::INFINITY;
-        let mut vf = 0usize;
-        let mut digest = 0xcbf2_9ce4_8422_2325u64;
-        for _ in 0..runs {
+        let mut last = None;
+        for _ in 0..runs.max(1) {
             let mut d = hymesh::Decoder::new(bytes.clone()).expect("valid stream");
             let t = Instant::now();
             let a = d.decode_all().expect("decodable stream");
             best = best.min(t.elapsed().as_secs_f64());
-            vf = a.frames.len() * a.frames.first().map_or(0, Vec::len);
-            // FNV-1a over the decoded float32 bits, to compare the output of two builds.
-            digest = 0xcbf2_9ce4_8422_2325;
-            for x in a.frames.iter().flatten().flatten() {
-                digest = (digest ^ x.to_bits() as u64).wrapping_mul(0x100_0000_01b3);
-            }
+            last = Some(a);
         }
+        let a = last.expect("at least one run");
+        let vf = a.frames.len() * a.frames.first().map_or(0, Vec::len);
+        // FNV-1a over the decoded float32 bits, to compare the output of two builds.
+        let digest = a
+            .frames
+            .iter()
+            .flatten()
+            .flatten()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, x| (h ^ x.to_bits() as u64).wrapping_mul(0x100_0000_01b3));
         println!(
             "{f}: {:.2} M vertex-frames/s (best of {runs}: {:.4} s for {vf} vertex-frames), output digest {digest:016x}",
             vf as f64 / best / 1e6,

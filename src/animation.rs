@@ -122,55 +122,11 @@ pub struct Adjacency {
 
 impl Adjacency {
     pub fn new(vertex_count: usize, triangles: &[[u32; 3]]) -> Self {
-        let mut deg = vec![0u32; vertex_count + 1];
-        for t in triangles {
-            for e in 0..3 {
-                let (a, b) = (t[e] as usize, t[(e + 1) % 3] as usize);
-                if a != b && a < vertex_count && b < vertex_count {
-                    deg[a] += 1;
-                    deg[b] += 1;
-                }
-            }
-        }
-        let mut start = vec![0u32; vertex_count + 1];
-        for v in 0..vertex_count {
-            start[v + 1] = start[v] + deg[v];
-        }
-        let mut fill = start.clone();
-        let mut list = vec![0u32; start[vertex_count] as usize];
-        for t in triangles {
-            for e in 0..3 {
-                let (a, b) = (t[e] as usize, t[(e + 1) % 3] as usize);
-                if a != b && a < vertex_count && b < vertex_count {
-                    list[fill[a] as usize] = b as u32;
-                    fill[a] += 1;
-                    list[fill[b] as usize] = a as u32;
-                    fill[b] += 1;
-                }
-            }
-        }
-        // Sort and dedupe each row so the predictor is independent of triangle order details.
-        let mut out_start = vec![0u32; vertex_count + 1];
-        let mut out = Vec::with_capacity(list.len() / 2);
-        for v in 0..vertex_count {
-            let row = &mut list[start[v] as usize..start[v + 1] as usize];
-            row.sort_unstable();
-            let mut last = u32::MAX;
-            for &n in row.iter() {
-                if n != last {
-                    out.push(n);
-                    last = n;
-                }
-            }
-            out_start[v + 1] = out.len() as u32;
-        }
-        let below = (0..vertex_count)
-            .map(|v| {
-                let row = &out[out_start[v] as usize..out_start[v + 1] as usize];
-                out_start[v] + row.partition_point(|&n| (n as usize) < v) as u32
-            })
-            .collect();
-        Adjacency { start: out_start, below, list: out }
+        let n = vertex_count;
+        let edges = triangles.iter().flat_map(|t| (0..3).map(move |e| (t[e] as usize, t[(e + 1) % 3] as usize)));
+        let pairs =
+            edges.filter(move |&(a, b)| a != b && a < n && b < n).flat_map(|(a, b)| [(a, b as u32), (b, a as u32)]);
+        Adjacency::from_pairs(n, pairs)
     }
 
     /// The adjacency of the mesh with the copies of each vertex welded: `rep[v]` is the first copy of
@@ -178,31 +134,31 @@ impl Adjacency {
     /// neighbours of all its copies; the rows of the other copies are empty.
     pub fn welded(&self, rep: &[u32]) -> Adjacency {
         let n = self.start.len() - 1;
-        let first = |x: usize| match rep.get(x) {
+        let first = move |x: usize| match rep.get(x) {
             Some(&r) if (r as usize) < x => r as usize,
             _ => x,
         };
-        // Counting sort of the (first copy, first copy of a neighbour) pairs into rows, then each row
-        // sorted and deduplicated in place: no per-row allocation.
+        let pairs = (0..n)
+            .flat_map(move |c| self.neighbours(c).iter().map(move |&nb| (first(c), first(nb as usize) as u32)))
+            .filter(|&(r, f)| f as usize != r);
+        Adjacency::from_pairs(n, pairs)
+    }
+
+    /// The rows of `n` vertices from `(vertex, neighbour)` pairs (iterated twice): counting sort, then
+    /// each row sorted and deduplicated in place, so that the result is independent of the pairs' order.
+    fn from_pairs(n: usize, pairs: impl Iterator<Item = (usize, u32)> + Clone) -> Adjacency {
         let mut start = vec![0u32; n + 1];
-        for c in 0..n {
-            let r = first(c);
-            start[r + 1] += self.neighbours(c).iter().filter(|&&nb| first(nb as usize) != r).count() as u32;
+        for (v, _) in pairs.clone() {
+            start[v + 1] += 1;
         }
         for v in 0..n {
             start[v + 1] += start[v];
         }
         let mut fill = start.clone();
         let mut list = vec![0u32; start[n] as usize];
-        for c in 0..n {
-            let r = first(c);
-            for &nb in self.neighbours(c) {
-                let f = first(nb as usize);
-                if f != r {
-                    list[fill[r] as usize] = f as u32;
-                    fill[r] += 1;
-                }
-            }
+        for (v, nb) in pairs {
+            list[fill[v] as usize] = nb;
+            fill[v] += 1;
         }
         drop(fill);
         let mut out_start = vec![0u32; n + 1];

@@ -195,13 +195,13 @@ impl GpuKernels {
         })
     }
 
-    /// The adapter's name, type and backend.
     /// True for a software rasterizer (lavapipe, llvmpipe, WARP): it runs the kernels on the same
     /// cores as the CPU path, and slower.
     pub fn is_software(&self) -> bool {
         self.software
     }
 
+    /// The adapter's name, type and backend.
     pub fn adapter(&self) -> &str {
         &self.adapter
     }

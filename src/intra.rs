@@ -72,13 +72,12 @@ pub fn code_intra<B: BitIo>(
         } else {
             [0; 3]
         };
+        // Encoder: a copy of a vertex a few back, unless the prediction is exact already (a distant
+        // copy, or one that the prediction gets right, costs more to point at than the vertex costs
+        // to code: distinct vertices snap to one lattice point at coarse thresholds).
+        let earlier =
+            enc.and_then(|e| latest.insert(e.orig[v], v).filter(|&w| v - w <= MAX_COPY_BACK && e.indices[v] != pred));
         if v > 0 {
-            // Encoder: a copy of a vertex a few back, unless the prediction is exact already (a
-            // distant copy, or one that the prediction gets right, costs more to point at than the
-            // vertex costs to code: distinct vertices snap to one lattice point at coarse thresholds).
-            let earlier = enc
-                .and_then(|e| latest.insert(e.orig[v], v))
-                .filter(|&w| v - w <= MAX_COPY_BACK && indices.is_some_and(|ix| ix[v] != pred));
             let is_copy = io.bit(&mut models.copy[was_copy as usize], earlier.is_some());
             was_copy = is_copy;
             if is_copy {
@@ -89,8 +88,6 @@ pub fn code_intra<B: BitIo>(
                 q[v] = q[v - back - 1];
                 continue;
             }
-        } else if let Some(e) = enc {
-            latest.insert(e.orig[0], 0);
         }
         for a in 0..3 {
             let want = indices.map_or(0, |ix| ix[v][a].wrapping_sub(pred[a]));

@@ -20,6 +20,8 @@ use crate::rangecoder::BitIo;
 /// Number of predictors; part of the format.
 pub const PREDICTORS: u32 = 4;
 const CTX: usize = 7;
+/// The context of a vertex without decoded neighbours.
+const ALONE_CTX: usize = 5;
 /// The context of a twin's residual: its copy predicts it, so it is nearly always zero.
 const TWIN_CTX: usize = 6;
 
@@ -96,7 +98,7 @@ pub struct PredictEnc<'a> {
 #[inline]
 fn ctx_of(sum_abs: i64, n: i64) -> usize {
     if n == 0 {
-        return 5;
+        return ALONE_CTX;
     }
     let q = 4 * sum_abs;
     let u = 3 * n;
@@ -199,13 +201,13 @@ pub fn code_predict<B: BitIo>(
     rabs.clear();
     excess.reserve(n);
     rabs.reserve(n);
+    // Neighbours: across seams when the interval has twins.
+    let adj: &Adjacency = models.welded.as_deref().unwrap_or(adj);
     // Predictor 3: the velocity averaged over the vertex and its neighbours (less quantization noise).
-    let mut smooth = std::mem::take(&mut scratch.smooth);
-    smooth.clear();
     if let (3, Some(p2)) = (predictor, prev2) {
-        let wadj: &Adjacency = models.welded.as_deref().unwrap_or(adj);
-        smooth_velocity(prev, p2, wadj, &models.twin, &mut scratch.vel, &mut smooth);
+        smooth_velocity(prev, p2, adj, &models.twin, &mut scratch.vel, &mut scratch.smooth);
     }
+    let smooth = &scratch.smooth;
     let vel = |v: usize| -> [i32; 3] {
         let mut b = match (predictor, prev2) {
             (2, Some(p2)) => [prev[v][0] - p2[v][0], prev[v][1] - p2[v][1], prev[v][2] - p2[v][2]],
@@ -221,8 +223,6 @@ pub fn code_predict<B: BitIo>(
         b
     };
     let s = step as i64;
-    // Neighbours: across seams when the interval has twins.
-    let adj: &Adjacency = models.welded.as_deref().unwrap_or(adj);
     for v in 0..n {
         let base = vel(v);
         let mut corr = [0i64; 3];
@@ -236,20 +236,19 @@ pub fn code_predict<B: BitIo>(
             }
             sabs = rabs[twin] as i64;
             cnt = 1;
-        } else if predictor > 0 {
-            for &nb in adj.earlier(v) {
-                let nb = nb as usize;
-                for a in 0..3 {
-                    corr[a] += excess[nb][a] as i64;
-                }
-                sabs += rabs[nb] as i64;
-            }
-            cnt = adj.earlier(v).len() as i64;
         } else {
-            for &nb in adj.earlier(v) {
-                sabs += rabs[nb as usize] as i64;
+            // Predictor 0 takes only the context from the neighbours, the others their motion too.
+            let nb = adj.earlier(v);
+            for &u in nb {
+                let u = u as usize;
+                if predictor > 0 {
+                    for a in 0..3 {
+                        corr[a] += excess[u][a] as i64;
+                    }
+                }
+                sabs += rabs[u] as i64;
             }
-            cnt = adj.earlier(v).len() as i64;
+            cnt = nb.len() as i64;
         }
         let mut pred = [0i32; 3];
         for a in 0..3 {
@@ -282,7 +281,6 @@ pub fn code_predict<B: BitIo>(
                 as i32,
         );
     }
-    scratch.smooth = smooth;
     Ok(rec)
 }
 
