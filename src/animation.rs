@@ -185,8 +185,17 @@ impl Adjacency {
     /// Neighbours of `v` with a smaller index (those a decoder going in index order already has),
     /// ascending.
     #[inline]
+    #[cfg(test)]
     pub fn earlier(&self, v: usize) -> &[u32] {
         &self.list[self.start[v] as usize..self.below[v] as usize]
+    }
+
+    /// Neighbours of `v`, ascending, and how many of them come before `v` (`earlier(v)` is that
+    /// prefix).
+    #[inline]
+    pub fn row(&self, v: usize) -> (&[u32], usize) {
+        let (s, b) = (self.start[v] as usize, self.below[v] as usize);
+        (&self.list[s..self.start[v + 1] as usize], b - s)
     }
 
     /// Neighbours of `v`, ascending.

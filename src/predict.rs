@@ -75,8 +75,7 @@ pub fn code_twins<B: BitIo>(io: &mut B, key: &[[i32; 3]], orig: Option<&[[i32; 3
 /// encoder can pass a fresh one). Their contents never carry over: only the allocations do.
 #[derive(Debug, Default)]
 pub struct PredictScratch {
-    excess: Vec<[i32; 3]>,
-    rabs: Vec<i32>,
+    done: Vec<[i32; 4]>,
     /// A spare buffer for the next reconstruction (the decoder hands back the frame it drops).
     pub spare: Vec<[i32; 3]>,
     vel: Vec<[i32; 3]>,
@@ -194,125 +193,179 @@ pub fn code_predict<B: BitIo>(
     let mut rec = std::mem::take(&mut scratch.spare);
     rec.clear();
     rec.reserve(n);
-    // Per decoded vertex: its motion minus its own base velocity, and its |residual| sum.
-    let excess = &mut scratch.excess;
-    let rabs = &mut scratch.rabs;
-    excess.clear();
-    rabs.clear();
-    excess.reserve(n);
-    rabs.reserve(n);
     // Neighbours: across seams when the interval has twins.
     let adj: &Adjacency = models.welded.as_deref().unwrap_or(adj);
-    // Predictor 3: the velocity averaged over the vertex and its neighbours (less quantization noise).
-    if let (3, Some(p2)) = (predictor, prev2) {
-        smooth_velocity(prev, p2, adj, &models.twin, &mut scratch.vel, &mut scratch.smooth);
-    }
-    let smooth = &scratch.smooth;
-    let vel = |v: usize| -> [i32; 3] {
-        let mut b = match (predictor, prev2) {
-            (2, Some(p2)) => [prev[v][0] - p2[v][0], prev[v][1] - p2[v][1], prev[v][2] - p2[v][2]],
-            (3, Some(_)) => smooth[v],
-            _ => [0; 3],
-        };
-        if let Some(f) = field.as_ref() {
-            let m = f.motion(prev[v]);
-            for a in 0..3 {
-                b[a] += m[a];
-            }
-        }
-        b
+    let twin: &[u32] = if models.twin.len() == n { &models.twin } else { &[] };
+    // The base velocity: none, the vertex's own (predictor 2), or its one-ring mean (predictor 3).
+    let vel_mode = match (predictor, prev2) {
+        (2, Some(_)) => Velocity::Own,
+        (3, Some(_)) => Velocity::Smooth,
+        _ => Velocity::None,
     };
-    let s = step as i64;
-    for v in 0..n {
-        let base = vel(v);
-        let mut corr = [0i64; 3];
-        let cnt: i64;
-        let mut sabs = 0i64;
-        let twin = models.twin.get(v).copied().unwrap_or(u32::MAX) as usize;
-        if twin < v {
-            // A copy of an earlier vertex: its motion is the prediction.
-            for a in 0..3 {
-                corr[a] = excess[twin][a] as i64;
-            }
-            sabs = rabs[twin] as i64;
-            cnt = 1;
-        } else {
-            // Predictor 0 takes only the context from the neighbours, the others their motion too.
-            let nb = adj.earlier(v);
-            for &u in nb {
-                let u = u as usize;
-                if predictor > 0 {
-                    for a in 0..3 {
-                        corr[a] += excess[u][a] as i64;
-                    }
-                }
-                sabs += rabs[u] as i64;
-            }
-            cnt = nb.len() as i64;
-        }
-        let mut pred = [0i32; 3];
-        for a in 0..3 {
-            let c = if cnt > 0 { mean(corr[a], cnt) } else { 0 };
-            pred[a] = (prev[v][a] as i64 + base[a] as i64 + c).clamp(-(1 << 29), 1 << 29) as i32;
-        }
-        let ctx = if twin < v { TWIN_CTX } else { ctx_of(sabs, cnt) };
-        // Encoder: nearest lattice point, then the cheapest one toward the prediction that still
-        // meets the bound.
-        let want: [i32; 3] = match enc.as_ref() {
-            Some(e) => choose_residual(e, v, pred, step),
-            None => [0; 3],
-        };
-        let mut r = [0i32; 3];
-        let mut q = [0i32; 3];
-        let mut ex = [0i32; 3];
-        for a in 0..3 {
-            r[a] = models.resid[ctx][a].code(io, want[a]);
-            let x = pred[a] as i64 + r[a] as i64 * s;
-            if x.abs() > 1 << 29 {
-                return Err(format!("vertex {v}: position out of range"));
-            }
-            q[a] = x as i32;
-            ex[a] = q[a] - prev[v][a] - base[a];
-        }
-        rec.push(q);
-        excess.push(ex);
-        rabs.push(
-            r[0].unsigned_abs().saturating_add(r[1].unsigned_abs()).saturating_add(r[2].unsigned_abs()).min(1 << 20)
-                as i32,
-        );
+    if let Some(p2) = prev2.filter(|_| vel_mode != Velocity::None) {
+        scratch.vel.clear();
+        scratch.vel.extend(prev.iter().zip(p2).map(|(p, q)| [p[0] - q[0], p[1] - q[1], p[2] - q[2]]));
     }
+    let mut frame = Frame {
+        prev,
+        adj,
+        twin,
+        field: field.as_ref(),
+        vel: &scratch.vel,
+        step,
+        corr: predictor > 0,
+        enc: enc.as_ref(),
+        resid: &mut models.resid,
+        done: &mut scratch.done,
+        smooth: &mut scratch.smooth,
+        rec: &mut rec,
+    };
+    // One copy of the loop per base, so that the per-vertex work has no mode tests.
+    let run = match (vel_mode, field.is_some()) {
+        (Velocity::None, false) => Frame::run::<B, 0, false>,
+        (Velocity::None, true) => Frame::run::<B, 0, true>,
+        (Velocity::Own, false) => Frame::run::<B, 1, false>,
+        (Velocity::Own, true) => Frame::run::<B, 1, true>,
+        (Velocity::Smooth, false) => Frame::run::<B, 2, false>,
+        (Velocity::Smooth, true) => Frame::run::<B, 2, true>,
+    };
+    run(&mut frame, io)?;
     Ok(rec)
 }
 
-/// Predictor 3's base velocity: per vertex, the mean of `prev - p2` over the vertex and its
-/// neighbours in `adj` (`mean`, part of the format); a copy (`twin[v] < v`) takes its first copy's.
-fn smooth_velocity(
-    prev: &[[i32; 3]],
-    p2: &[[i32; 3]],
-    adj: &Adjacency,
-    twin: &[u32],
-    vel: &mut Vec<[i32; 3]>,
-    out: &mut Vec<[i32; 3]>,
-) {
-    vel.clear();
-    vel.extend(prev.iter().zip(p2).map(|(p, q)| [p[0] - q[0], p[1] - q[1], p[2] - q[2]]));
-    out.clear();
-    out.reserve(prev.len());
-    for v in 0..prev.len() {
-        if let Some(&t) = twin.get(v).filter(|&&t| (t as usize) < v) {
-            let first = out[t as usize];
-            out.push(first);
-            continue;
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Velocity {
+    None,
+    Own,
+    Smooth,
+}
+
+/// What the loop over one predictive frame's vertices reads and writes.
+struct Frame<'a, 'e> {
+    prev: &'a [[i32; 3]],
+    adj: &'a Adjacency,
+    /// Per vertex its first copy (`u32::MAX`: none), or empty.
+    twin: &'a [u32],
+    field: Option<&'a crate::field::Field>,
+    /// Per vertex `prev - prev2` (velocity modes only).
+    vel: &'a [[i32; 3]],
+    step: i32,
+    /// Whether the neighbours' motion corrects the prediction (predictors 1-3).
+    corr: bool,
+    enc: Option<&'a PredictEnc<'e>>,
+    resid: &'a mut [[IntModel; 3]; CTX],
+    /// Per decoded vertex: its motion minus its base (lanes 0-2) and its |residual| sum (lane 3).
+    done: &'a mut Vec<[i32; 4]>,
+    /// Predictor 3: per decoded vertex, its base velocity.
+    smooth: &'a mut Vec<[i32; 3]>,
+    rec: &'a mut Vec<[i32; 3]>,
+}
+
+impl Frame<'_, '_> {
+    /// Codes every vertex. `VEL`: 0 no base velocity, 1 the vertex's own, 2 the mean over the
+    /// vertex and its neighbours (`mean`, part of the format; a copy takes its first copy's).
+    /// `FIELD`: the motion field is added to the base.
+    fn run<B: BitIo, const VEL: u8, const FIELD: bool>(&mut self, io: &mut B) -> Result<(), String> {
+        let n = self.prev.len();
+        let s = self.step as i64;
+        self.done.clear();
+        self.done.reserve(n);
+        self.smooth.clear();
+        if VEL == 2 {
+            self.smooth.reserve(n);
         }
-        let mut s = vel[v].map(|x| x as i64);
-        let nb = adj.neighbours(v);
-        for &u in nb {
-            let x = vel[u as usize];
-            for a in 0..3 {
-                s[a] += x[a] as i64;
+        for v in 0..n {
+            let p = self.prev[v];
+            let twin = self.twin.get(v).map_or(usize::MAX, |&t| t as usize);
+            let (row, below) = self.adj.row(v);
+            // The neighbours' motion (lanes 0-2) and |residual| sum (lane 3).
+            let mut acc = [0i64; 4];
+            let cnt: i64;
+            let mut base = [0i32; 3];
+            if twin < v {
+                // A copy of an earlier vertex: its motion is the prediction.
+                acc = self.done[twin].map(|x| x as i64);
+                cnt = 1;
+                if VEL == 2 {
+                    base = self.smooth[twin];
+                }
+            } else {
+                // Predictor 0 takes only the context from the neighbours, the others their motion
+                // too. Predictor 3 also sums the velocities over the whole row.
+                let mut sv = [0i64; 3];
+                if VEL == 2 {
+                    sv = self.vel[v].map(|x| x as i64);
+                }
+                for &u in &row[..below] {
+                    let u = u as usize;
+                    let d = self.done[u];
+                    for a in 0..4 {
+                        acc[a] += d[a] as i64;
+                    }
+                    if VEL == 2 {
+                        let x = self.vel[u];
+                        for a in 0..3 {
+                            sv[a] += x[a] as i64;
+                        }
+                    }
+                }
+                if VEL == 2 {
+                    for &u in &row[below..] {
+                        let x = self.vel[u as usize];
+                        for a in 0..3 {
+                            sv[a] += x[a] as i64;
+                        }
+                    }
+                    let k = row.len() as i64 + 1;
+                    base = [mean(sv[0], k) as i32, mean(sv[1], k) as i32, mean(sv[2], k) as i32];
+                }
+                if !self.corr {
+                    acc[..3].fill(0);
+                }
+                cnt = below as i64;
             }
+            if VEL == 2 {
+                self.smooth.push(base);
+            } else if VEL == 1 {
+                base = self.vel[v];
+            }
+            if FIELD {
+                if let Some(f) = self.field {
+                    let m = f.motion(p);
+                    for a in 0..3 {
+                        base[a] += m[a];
+                    }
+                }
+            }
+            let mut pred = [0i32; 3];
+            for a in 0..3 {
+                let c = if cnt > 0 { mean(acc[a], cnt) } else { 0 };
+                pred[a] = (p[a] as i64 + base[a] as i64 + c).clamp(-(1 << 29), 1 << 29) as i32;
+            }
+            let ctx = if twin < v { TWIN_CTX } else { ctx_of(acc[3], cnt) };
+            // Encoder: nearest lattice point, then the cheapest one toward the prediction that still
+            // meets the bound.
+            let want: [i32; 3] = match self.enc {
+                Some(e) => choose_residual(e, v, pred, self.step),
+                None => [0; 3],
+            };
+            let mut q = [0i32; 3];
+            let mut d = [0i32; 4];
+            let mut rabs = 0u32;
+            for a in 0..3 {
+                let r = self.resid[ctx][a].code(io, want[a]);
+                let x = pred[a] as i64 + r as i64 * s;
+                if x.abs() > 1 << 29 {
+                    return Err(format!("vertex {v}: position out of range"));
+                }
+                q[a] = x as i32;
+                d[a] = q[a] - p[a] - base[a];
+                rabs = rabs.saturating_add(r.unsigned_abs());
+            }
+            d[3] = rabs.min(1 << 20) as i32;
+            self.rec.push(q);
+            self.done.push(d);
         }
-        let k = nb.len() as i64 + 1;
-        out.push([mean(s[0], k) as i32, mean(s[1], k) as i32, mean(s[2], k) as i32]);
+        Ok(())
     }
 }

@@ -167,9 +167,13 @@ impl<'a> RangeDecoder<'a> {
         }
     }
 
+    /// One shift is always enough: a decision leaves `range >= (2^24 >> PROB_BITS) * 31 >= 2^16`
+    /// (probabilities stay within [31, 4065] under `ADAPT_SHIFT = 5`), and a raw bit `>= 2^23`,
+    /// whatever the input bytes are; so this is an `if`, not a loop.
     #[inline]
     fn normalize(&mut self) {
-        while self.range < TOP {
+        debug_assert!(self.range >= 1 << 16);
+        if self.range < TOP {
             self.range <<= 8;
             self.code = (self.code << 8) | self.next_byte() as u32;
         }
