@@ -118,6 +118,25 @@ pub struct Adjacency {
     /// Per vertex, the end of its neighbours below it (rows are sorted, so they come first).
     below: Vec<u32>,
     list: Vec<u32>,
+    /// Per vertex, the same row in fixed-size slots (see [`Slots`]).
+    slots: Vec<Slots>,
+}
+
+/// A vertex's neighbours in fixed-size slots, for loops whose trip count does not depend on the
+/// vertex (a varying count costs a mispredicted loop exit per vertex): `earlier` holds its
+/// neighbours below it, `all` all of them, ascending, each padded with the vertex count `n` (an
+/// index a caller keeps as a zero entry). Rows longer than the slots are marked by `fits == false`
+/// and must be read with [`Adjacency::row`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Slots {
+    pub earlier: [u32; Slots::EARLIER],
+    pub all: [u32; Slots::ALL],
+    pub fits: bool,
+}
+
+impl Slots {
+    pub const EARLIER: usize = 4;
+    pub const ALL: usize = 8;
 }
 
 impl Adjacency {
@@ -179,7 +198,26 @@ impl Adjacency {
         }
         list.truncate(w);
         list.shrink_to_fit();
-        Adjacency { start: out_start, below, list }
+        let pad = n as u32;
+        let slots = (0..n)
+            .map(|v| {
+                let (a, b, e) = (out_start[v] as usize, out_start[v + 1] as usize, below[v] as usize);
+                let mut s = Slots { earlier: [pad; Slots::EARLIER], all: [pad; Slots::ALL], fits: false };
+                if e - a <= Slots::EARLIER && b - a <= Slots::ALL {
+                    s.earlier[..e - a].copy_from_slice(&list[a..e]);
+                    s.all[..b - a].copy_from_slice(&list[a..b]);
+                    s.fits = true;
+                }
+                s
+            })
+            .collect();
+        Adjacency { start: out_start, below, list, slots }
+    }
+
+    /// The row of `v` in fixed-size slots.
+    #[inline]
+    pub fn slots(&self, v: usize) -> &Slots {
+        &self.slots[v]
     }
 
     /// Neighbours of `v` with a smaller index (those a decoder going in index order already has),
@@ -230,5 +268,27 @@ mod tests {
             assert_eq!(same.neighbours(v), adj.neighbours(v));
             assert_eq!(same.earlier(v), adj.earlier(v));
         }
+    }
+
+    #[test]
+    fn slots_hold_the_rows_padded_with_n() {
+        // A fan: vertex 0 has 10 neighbours (too many for the slots), the others 2 or 3.
+        let n = 11;
+        let tris: Vec<[u32; 3]> = (1..n as u32 - 1).map(|i| [0, i, i + 1]).collect();
+        let adj = Adjacency::new(n, &tris);
+        let pad = n as u32;
+        for v in 0..n {
+            let (row, below) = adj.row(v);
+            let s = adj.slots(v);
+            assert_eq!(s.fits, below <= Slots::EARLIER && row.len() <= Slots::ALL, "vertex {v}");
+            if s.fits {
+                assert_eq!(&s.earlier[..below], &row[..below]);
+                assert!(s.earlier[below..].iter().all(|&x| x == pad));
+                assert_eq!(&s.all[..row.len()], row);
+                assert!(s.all[row.len()..].iter().all(|&x| x == pad));
+            }
+        }
+        assert!(!adj.slots(0).fits);
+        assert_eq!(adj.slots(5).earlier, [0, 4, pad, pad]);
     }
 }

@@ -205,6 +205,8 @@ pub fn code_predict<B: BitIo>(
     if let Some(p2) = prev2.filter(|_| vel_mode != Velocity::None) {
         scratch.vel.clear();
         scratch.vel.extend(prev.iter().zip(p2).map(|(p, q)| [p[0] - q[0], p[1] - q[1], p[2] - q[2]]));
+        // The zero entry the adjacency slots' padding points to.
+        scratch.vel.push([0; 3]);
     }
     let mut frame = Frame {
         prev,
@@ -268,8 +270,9 @@ impl Frame<'_, '_> {
     fn run<B: BitIo, const VEL: u8, const FIELD: bool>(&mut self, io: &mut B) -> Result<(), String> {
         let n = self.prev.len();
         let s = self.step as i64;
+        // Indexed by vertex, with a zero entry at n for the slots' padding.
         self.done.clear();
-        self.done.reserve(n);
+        self.done.resize(n + 1, [0; 4]);
         self.smooth.clear();
         if VEL == 2 {
             self.smooth.reserve(n);
@@ -292,30 +295,44 @@ impl Frame<'_, '_> {
             } else {
                 // Predictor 0 takes only the context from the neighbours, the others their motion
                 // too. Predictor 3 also sums the velocities over the whole row.
+                let sl = self.adj.slots(v);
                 let mut sv = [0i64; 3];
                 if VEL == 2 {
                     sv = self.vel[v].map(|x| x as i64);
                 }
-                for &u in &row[..below] {
-                    let u = u as usize;
-                    let d = self.done[u];
-                    for a in 0..4 {
-                        acc[a] += d[a] as i64;
+                if sl.fits {
+                    // Fixed trip counts; the padding (index n) reads zeros.
+                    for &u in &sl.earlier {
+                        let d = self.done[u as usize];
+                        for a in 0..4 {
+                            acc[a] += d[a] as i64;
+                        }
                     }
                     if VEL == 2 {
-                        let x = self.vel[u];
-                        for a in 0..3 {
-                            sv[a] += x[a] as i64;
+                        for &u in &sl.all {
+                            let x = self.vel[u as usize];
+                            for a in 0..3 {
+                                sv[a] += x[a] as i64;
+                            }
+                        }
+                    }
+                } else {
+                    for &u in &row[..below] {
+                        let d = self.done[u as usize];
+                        for a in 0..4 {
+                            acc[a] += d[a] as i64;
+                        }
+                    }
+                    if VEL == 2 {
+                        for &u in row {
+                            let x = self.vel[u as usize];
+                            for a in 0..3 {
+                                sv[a] += x[a] as i64;
+                            }
                         }
                     }
                 }
                 if VEL == 2 {
-                    for &u in &row[below..] {
-                        let x = self.vel[u as usize];
-                        for a in 0..3 {
-                            sv[a] += x[a] as i64;
-                        }
-                    }
                     let k = row.len() as i64 + 1;
                     base = [mean(sv[0], k) as i32, mean(sv[1], k) as i32, mean(sv[2], k) as i32];
                 }
@@ -364,7 +381,7 @@ impl Frame<'_, '_> {
             }
             d[3] = rabs.min(1 << 20) as i32;
             self.rec.push(q);
-            self.done.push(d);
+            self.done[v] = d;
         }
         Ok(())
     }
