@@ -120,10 +120,8 @@ const RECIP: [u64; 65] = {
 /// for n <= 64 (within one of the rounded mean), `round_div(sum, n)` above.
 #[inline]
 pub fn mean(sum: i64, n: i64) -> i64 {
-    if n <= 64 && sum.unsigned_abs() < 1 << 31 {
-        // The same value in 64 bits: |sum| * ceil(2^32/n) + 2^31 < 2^63.
-        (sum * RECIP[n as usize] as i64 + (1i64 << 31)) >> 32
-    } else if n <= 64 {
+    if n <= 64 {
+        // One 64 x 64 -> 128-bit multiply, no test of the magnitude.
         ((sum as i128 * RECIP[n as usize] as i128 + (1i128 << 31)) >> 32) as i64
     } else {
         round_div(sum, n)
@@ -249,7 +247,7 @@ struct Frame<'a, 'e> {
     /// Per vertex its first copy (`u32::MAX`: none), or empty.
     twin: &'a [u32],
     field: Option<&'a crate::field::Field>,
-    /// Per vertex `prev - prev2` (velocity modes only).
+    /// Per vertex `prev - prev2` (velocity modes only), then a zero entry.
     vel: &'a [[i32; 3]],
     step: i32,
     /// Whether the neighbours' motion corrects the prediction (predictors 1-3).
@@ -368,7 +366,7 @@ impl Frame<'_, '_> {
             };
             let mut q = [0i32; 3];
             let mut d = [0i32; 4];
-            let mut rabs = 0u32;
+            let mut rabs = 0u64;
             for a in 0..3 {
                 let r = self.resid[ctx][a].code(io, want[a]);
                 let x = pred[a] as i64 + r as i64 * s;
@@ -377,7 +375,7 @@ impl Frame<'_, '_> {
                 }
                 q[a] = x as i32;
                 d[a] = q[a] - p[a] - base[a];
-                rabs = rabs.saturating_add(r.unsigned_abs());
+                rabs += r.unsigned_abs() as u64;
             }
             d[3] = rabs.min(1 << 20) as i32;
             self.rec.push(q);
