@@ -1,79 +1,273 @@
 //! The triangle list, stored once per file, coded losslessly in its original order.
 //!
-//! Neighbouring triangles in a mesh's order usually share an edge, and a new vertex is usually the
-//! next one not used yet. Each triangle `(a, b, c)` is coded as either
-//! - an edge of a recent triangle (a FIFO of the last 32 edges, each stored reversed, as
-//!   the neighbour across it traverses it) at one of the three rotations of the triangle, plus its
-//!   third vertex; or
-//! - three vertices.
+//! The coder keeps the **open edges**: every directed edge of a decoded triangle whose twin (the same
+//! edge traversed the other way, by the neighbour across it) has not appeared yet, in the order they
+//! were opened. A triangle that has one of them reversed (a neighbour of an earlier triangle, however
+//! far back) is coded as that edge, the rotation of the triangle that puts it first, and the third
+//! vertex; any other as three vertices. The edge is named by how many open edges are newer than it
+//! (a neighbour of a recent triangle: small), or by its distance from a cursor that sits just past
+//! the last edge named from far away (a strip or ring that runs along an older one: also small).
 //!
-//! A vertex is coded as "one above the largest index used so far", or one of the 32 most recently used
-//! vertices, or a
-//! signed difference from the previous explicitly coded vertex. All choices are adaptive bits and bit
-//! trees (contexts in `Models`).
+//! A vertex is coded as "one above the largest index used so far", or (for the third vertex of a
+//! triangle coded by an edge) one of the vertices joined to the edge's ends by open edges, or one of
+//! the 32 most recently used vertices, or a signed difference from a reference vertex. All choices are
+//! adaptive bits, bit trees and integers (contexts in `Models`).
 
 use crate::intcoder::{BitTree, IntModel};
 use crate::rangecoder::{BitIo, Prob};
 
-const EDGES: usize = 32;
+/// Entries of the recently-used vertex list. Part of the format.
 const VERTS: usize = 32;
+/// Candidates for a third vertex from the open edges at its edge's ends. Part of the format.
+const NEAR: usize = 8;
+/// Edges named with at least this many newer open edges (or from the cursor) move the cursor.
+/// Part of the format.
+const FAR: u32 = 32;
+
+/// The three kinds of coded vertex, each with its own contexts.
+const FIRST: usize = 0;
+const THIRD: usize = 1;
+const LATER: usize = 2;
 
 #[derive(Clone, Debug)]
 struct Models {
     edge_hit: [Prob; 2],
-    edge_index: BitTree,
+    from_cursor: [Prob; 2],
+    newer: IntModel,
+    offset: IntModel,
     rotation: [Prob; 2],
-    fresh: [Prob; 2],
-    cached: [Prob; 2],
+    fresh: [Prob; 3],
+    near: Prob,
+    near_index: BitTree,
+    cached: [Prob; 3],
     cache_index: BitTree,
+    /// Explicit first vertices: the difference from the previous one.
     diff: IntModel,
+    /// Explicit third and later vertices: the difference from their reference.
+    rel: [IntModel; 2],
 }
 
 impl Default for Models {
     fn default() -> Self {
         Models {
             edge_hit: [Prob::default(); 2],
-            edge_index: BitTree::new(5),
+            from_cursor: [Prob::default(); 2],
+            newer: IntModel::default(),
+            offset: IntModel::default(),
             rotation: [Prob::default(); 2],
-            fresh: [Prob::default(); 2],
-            cached: [Prob::default(); 2],
+            fresh: [Prob::default(); 3],
+            near: Prob::default(),
+            near_index: BitTree::new(3),
+            cached: [Prob::default(); 3],
             cache_index: BitTree::new(5),
             diff: IntModel::default(),
+            rel: [IntModel::default(), IntModel::default()],
         }
+    }
+}
+
+/// A Fenwick tree of 0/1 counts that grows at the end: ranks among the live open edges.
+#[derive(Default)]
+struct Ranks {
+    tree: Vec<u32>,
+}
+
+impl Ranks {
+    /// Appends a live slot (its index is the old length).
+    fn push(&mut self) {
+        let i = self.tree.len() + 1; // 1-based
+                                     // The new node covers (i - lowbit(i), i]: the slot itself plus the nodes it spans.
+        let low = i & i.wrapping_neg();
+        let mut sum = 1u32;
+        let mut j = i - 1;
+        while j > i - low {
+            sum += self.tree[j - 1];
+            j -= j & j.wrapping_neg();
+        }
+        self.tree.push(sum);
+    }
+
+    fn remove(&mut self, slot: usize) {
+        let mut i = slot + 1;
+        while i <= self.tree.len() {
+            self.tree[i - 1] -= 1;
+            i += i & i.wrapping_neg();
+        }
+    }
+
+    /// Live slots below `slot`.
+    fn rank(&self, slot: usize) -> u32 {
+        let mut i = slot.min(self.tree.len());
+        let mut s = 0;
+        while i > 0 {
+            s += self.tree[i - 1];
+            i -= i & i.wrapping_neg();
+        }
+        s
+    }
+
+    /// The live slot with `rank` live slots below it (`rank` below the live count).
+    fn select(&self, mut rank: u32) -> usize {
+        let n = self.tree.len();
+        let mut pos = 0usize;
+        let mut step = if n == 0 { 0 } else { 1usize << (usize::BITS - 1 - n.leading_zeros()) };
+        while step > 0 {
+            let next = pos + step;
+            if next <= n && self.tree[next - 1] <= rank {
+                pos = next;
+                rank -= self.tree[next - 1];
+            }
+            step >>= 1;
+        }
+        pos
+    }
+}
+
+/// No slot.
+const NONE: u32 = u32::MAX;
+
+/// The open edges, by slot (the order they were opened).
+#[derive(Default)]
+struct Open {
+    edge: Vec<[u32; 2]>,
+    live: Vec<bool>,
+    /// Per slot, the previous slot of the same edge (`NONE`: none).
+    same: Vec<u32>,
+    ranks: Ranks,
+    count: u32,
+    /// The newest slot of each edge with a live slot (dead slots are skipped when met).
+    by_edge: foldhash::HashMap<[u32; 2], u32>,
+    /// Per vertex, the newest node of its list of open edges; node `2 * slot + end` is slot's
+    /// membership in the list of its end `edge[slot][end]`, newest first (dead ones unlinked when met).
+    head: Vec<u32>,
+    /// Per node, the next (older) node of the same vertex.
+    link: Vec<u32>,
+}
+
+impl Open {
+    fn new(vertex_count: usize) -> Open {
+        Open { head: vec![NONE; vertex_count], ..Default::default() }
+    }
+
+    fn open(&mut self, e: [u32; 2]) {
+        let slot = self.edge.len() as u32;
+        self.edge.push(e);
+        self.live.push(true);
+        self.same.push(self.by_edge.insert(e, slot).unwrap_or(NONE));
+        self.ranks.push();
+        self.count += 1;
+        for end in 0..2 {
+            let v = e[end] as usize;
+            if end == 1 && e[1] == e[0] {
+                self.link.push(NONE);
+                continue;
+            }
+            self.link.push(self.head[v]);
+            self.head[v] = 2 * slot + end as u32;
+        }
+    }
+
+    fn close(&mut self, slot: usize) {
+        debug_assert!(self.live[slot]);
+        self.live[slot] = false;
+        self.ranks.remove(slot);
+        self.count -= 1;
+        self.find(self.edge[slot]);
+    }
+
+    /// The newest live slot of edge `e` (dropping dead ones from the edge's head).
+    fn find(&mut self, e: [u32; 2]) -> Option<usize> {
+        let mut s = *self.by_edge.get(&e)?;
+        while s != NONE && !self.live[s as usize] {
+            s = self.same[s as usize];
+        }
+        if s == NONE {
+            self.by_edge.remove(&e);
+            None
+        } else {
+            self.by_edge.insert(e, s);
+            Some(s as usize)
+        }
+    }
+
+    /// The live slots at vertex `v`, newest first, unlinking dead ones on the way.
+    fn at(&mut self, v: u32) -> impl Iterator<Item = u32> + '_ {
+        let mut prev = NONE;
+        let mut node = self.head[v as usize];
+        std::iter::from_fn(move || {
+            while node != NONE {
+                let next = self.link[node as usize];
+                let slot = node / 2;
+                if self.live[slot as usize] {
+                    prev = node;
+                    node = next;
+                    return Some(slot);
+                }
+                // Unlink the dead node.
+                if prev == NONE {
+                    self.head[v as usize] = next;
+                } else {
+                    self.link[prev as usize] = next;
+                }
+                node = next;
+            }
+            None
+        })
+    }
+
+    /// Open edges newer than `slot`.
+    fn newer(&self, slot: usize) -> u32 {
+        self.count - 1 - self.ranks.rank(slot)
+    }
+
+    /// Third-vertex candidates for edge `(a, b)`: the other ends of the open edges at `a` or `b`
+    /// with exactly one end in `{a, b}`, newest edge first, each vertex once, `next` left out, at
+    /// most `NEAR`.
+    fn near(&mut self, a: u32, b: u32, next: u64) -> Vec<u32> {
+        let mut slots: Vec<u32> = self.at(a).collect();
+        if b != a {
+            slots.extend(self.at(b));
+            slots.sort_unstable_by(|x, y| y.cmp(x));
+            slots.dedup();
+        }
+        let mut out = Vec::with_capacity(NEAR);
+        for s in slots {
+            let [u, v] = self.edge[s as usize];
+            let (ua, va) = (u == a || u == b, v == a || v == b);
+            let other = match (ua, va) {
+                (true, false) => v,
+                (false, true) => u,
+                _ => continue,
+            };
+            if other as u64 != next && !out.contains(&other) {
+                out.push(other);
+                if out.len() == NEAR {
+                    break;
+                }
+            }
+        }
+        out
     }
 }
 
 /// Coding state shared by encoder and decoder.
 struct State {
     m: Models,
-    edges: [[u32; 2]; EDGES],
-    edge_len: usize,
-    edge_head: usize,
+    open: Open,
+    /// The slot just past which the cursor sits (the last edge named from far away).
+    cursor: Option<usize>,
     /// Most recently used first.
     verts: [u32; VERTS],
     vert_len: usize,
     next: u64,
     last: i64,
     last_hit: bool,
+    last_from_cursor: bool,
     vertex_count: usize,
 }
 
 impl State {
-    fn edge_at(&self, i: usize) -> [u32; 2] {
-        self.edges[(self.edge_head + EDGES - 1 - i) % EDGES]
-    }
-
-    fn push_edge(&mut self, e: [u32; 2]) {
-        self.edges[self.edge_head] = e;
-        self.edge_head = (self.edge_head + 1) % EDGES;
-        self.edge_len = (self.edge_len + 1).min(EDGES);
-    }
-
-    fn vert_at(&self, i: usize) -> u32 {
-        self.verts[i]
-    }
-
-    /// Marks `v` used: it becomes the most recent entry of the vertex cache.
+    /// Marks `v` used: it becomes the most recent entry of the vertex list.
     fn touch(&mut self, v: u32) {
         self.next = self.next.max(v as u64 + 1);
         let pos = (0..self.vert_len).find(|&i| self.verts[i] == v).unwrap_or_else(|| {
@@ -84,25 +278,37 @@ impl State {
         self.verts[0] = v;
     }
 
-    /// Codes one vertex (`want` for the encoder).
-    fn vertex<B: BitIo>(&mut self, io: &mut B, want: Option<u32>, ctx: usize) -> Result<u32, String> {
-        let fresh = io.bit(&mut self.m.fresh[ctx], want.is_some_and(|w| w as u64 == self.next));
+    /// Codes one vertex of kind `kind` (`want` for the encoder): fresh, one of `near`, recently
+    /// used, or explicit (from the previous explicit first vertex, or from `reference`).
+    fn vertex<B: BitIo>(
+        &mut self,
+        io: &mut B,
+        want: Option<u32>,
+        kind: usize,
+        near: &[u32],
+        reference: Option<u32>,
+    ) -> Result<u32, String> {
+        let fresh = io.bit(&mut self.m.fresh[kind], want.is_some_and(|w| w as u64 == self.next));
         let v = if fresh {
             self.next as i64
+        } else if let Some(i) = self.near_vertex(io, want, near)? {
+            near[i] as i64
         } else {
-            let pos = want.and_then(|w| (0..self.vert_len).find(|&i| self.vert_at(i) == w));
-            let cached = io.bit(&mut self.m.cached[ctx], pos.is_some());
+            let pos = want.and_then(|w| (0..self.vert_len).find(|&i| self.verts[i] == w));
+            let cached = io.bit(&mut self.m.cached[kind], pos.is_some());
             if cached {
                 let i = self.m.cache_index.code(io, pos.unwrap_or(0) as u32) as usize;
                 if i >= self.vert_len {
-                    return Err(format!("vertex cache index {i} beyond its {} entries", self.vert_len));
+                    return Err(format!("vertex list index {i} beyond its {} entries", self.vert_len));
                 }
-                self.vert_at(i) as i64
+                self.verts[i] as i64
+            } else if let Some(r) = reference {
+                let model = &mut self.m.rel[kind - 1];
+                r as i64 - model.code(io, want.map_or(0, |w| (r as i64 - w as i64) as i32)) as i64
             } else {
                 let d = self.m.diff.code(io, want.map_or(0, |w| (self.last - w as i64) as i32)) as i64;
-                let v = self.last - d;
-                self.last = v;
-                v
+                self.last -= d;
+                self.last
             }
         };
         if v < 0 || v >= self.vertex_count as i64 {
@@ -110,6 +316,52 @@ impl State {
         }
         Ok(v as u32)
     }
+
+    /// The "one of the candidates" choice, when there are candidates.
+    fn near_vertex<B: BitIo>(&mut self, io: &mut B, want: Option<u32>, near: &[u32]) -> Result<Option<usize>, String> {
+        if near.is_empty() {
+            return Ok(None);
+        }
+        let pos = want.and_then(|w| near.iter().position(|&x| x == w));
+        if !io.bit(&mut self.m.near, pos.is_some()) {
+            return Ok(None);
+        }
+        let i = self.m.near_index.code(io, pos.unwrap_or(0) as u32) as usize;
+        if i >= near.len() {
+            return Err(format!("near-vertex index {i} beyond its {} candidates", near.len()));
+        }
+        Ok(Some(i))
+    }
+
+    /// Encoder: the cheapest way to name one of `w`'s edges that closes an open edge.
+    fn choose_edge(&mut self, w: [u32; 3]) -> Option<EdgeChoice> {
+        let mut best: Option<EdgeChoice> = None;
+        let mut best_key = (u32::MAX, true, usize::MAX);
+        let cursor_rank = self.cursor.map(|c| self.open.ranks.rank(c) as i64);
+        for rotation in 0..3 {
+            let Some(slot) = self.open.find([w[rotation], w[(rotation + 1) % 3]]) else { continue };
+            let newer = self.open.newer(slot) as i64;
+            let from_cursor = cursor_rank.map(|c| self.open.ranks.rank(slot) as i64 - c);
+            for (fc, value) in [(false, Some(newer)), (true, from_cursor)] {
+                let Some(value) = value else { continue };
+                let key = ((64 - value.unsigned_abs().leading_zeros()) + fc as u32, fc, rotation);
+                if key < best_key {
+                    best_key = key;
+                    best = Some(EdgeChoice { rotation, from_cursor: fc, value });
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Encoder: how a triangle names the open edge it closes.
+#[derive(Clone, Copy, Debug, Default)]
+struct EdgeChoice {
+    rotation: usize,
+    from_cursor: bool,
+    /// `d` from the cursor, or `k`, the number of newer open edges.
+    value: i64,
 }
 
 /// Codes `count` triangles over `vertex_count` vertices. Encoder: pass the triangles.
@@ -121,34 +373,43 @@ pub fn code_triangles<B: BitIo>(
 ) -> Result<Vec<[u32; 3]>, String> {
     let mut st = State {
         m: Models::default(),
-        edges: [[0; 2]; EDGES],
-        edge_len: 0,
-        edge_head: 0,
+        open: Open::new(vertex_count),
+        cursor: None,
         verts: [0; VERTS],
         vert_len: 0,
         next: 0,
         last: 0,
         last_hit: false,
+        last_from_cursor: false,
         vertex_count,
     };
     let mut out = Vec::with_capacity(count.min(1 << 20));
     for t in 0..count {
         let want = tris.map(|ts| ts[t]);
-        // Encoder: the most recent cached edge that is an edge of this triangle, and its rotation.
-        let hit = want.and_then(|w| {
-            (0..st.edge_len).find_map(|i| {
-                let e = st.edge_at(i);
-                (0..3).find(|&r| [w[r], w[(r + 1) % 3]] == e).map(|r| (i, r))
-            })
-        });
+        let choice = want.and_then(|w| st.choose_edge(w));
         let hctx = st.last_hit as usize;
-        let is_hit = io.bit(&mut st.m.edge_hit[hctx], hit.is_some());
+        let is_hit = io.bit(&mut st.m.edge_hit[hctx], choice.is_some());
+        let mut hit_slot = None;
         let tri = if is_hit {
-            let (wi, wr) = hit.unwrap_or((0, 0));
-            let i = st.m.edge_index.code(io, wi as u32) as usize;
-            if i >= st.edge_len {
-                return Err(format!("triangle {t}: edge cache index {i} beyond its {} entries", st.edge_len));
+            let EdgeChoice { rotation: wr, from_cursor: wfc, value: wval } = choice.unwrap_or_default();
+            let fc = st.cursor.is_some() && io.bit(&mut st.m.from_cursor[st.last_from_cursor as usize], wfc);
+            let (rank, far) = if fc {
+                let c = st.cursor.map_or(0, |c| st.open.ranks.rank(c) as i64);
+                let d = st.m.offset.code(io, wval as i32) as i64;
+                (c + d, true)
+            } else {
+                let k = st.m.newer.code_unsigned(io, wval as u32) as i64;
+                (st.open.count as i64 - 1 - k, k >= FAR as i64)
+            };
+            if rank < 0 || rank >= st.open.count as i64 {
+                return Err(format!("triangle {t}: open edge {rank} of {}", st.open.count));
             }
+            let slot = st.open.ranks.select(rank as u32);
+            st.last_from_cursor = fc;
+            if far {
+                st.cursor = Some(slot);
+            }
+            hit_slot = Some(slot);
             // Rotation 0, 1 or 2 as two bits: "is 0", then "is 1".
             let r0 = io.bit(&mut st.m.rotation[0], wr == 0);
             let r = if r0 {
@@ -158,29 +419,48 @@ pub fn code_triangles<B: BitIo>(
             } else {
                 2
             };
-            let e = st.edge_at(i);
-            let third = st.vertex(io, want.map(|w| w[(r + 2) % 3]), 1).map_err(|m| format!("triangle {t}: {m}"))?;
+            let [a, b] = st.open.edge[slot];
+            let near = st.open.near(a, b, st.next);
+            let third = st
+                .vertex(io, want.map(|w| w[(r + 2) % 3]), THIRD, &near, Some(a.max(b)))
+                .map_err(|m| format!("triangle {t}: {m}"))?;
             let mut tri = [0u32; 3];
-            tri[r] = e[0];
-            tri[(r + 1) % 3] = e[1];
+            tri[r] = a;
+            tri[(r + 1) % 3] = b;
             tri[(r + 2) % 3] = third;
+            for &v in &tri {
+                st.touch(v);
+            }
             tri
         } else {
             let mut tri = [0u32; 3];
             for j in 0..3 {
-                tri[j] = st.vertex(io, want.map(|w| w[j]), 0).map_err(|m| format!("triangle {t}: {m}"))?;
+                let (kind, reference) = if j == 0 { (FIRST, None) } else { (LATER, Some(tri[j - 1])) };
+                tri[j] = st
+                    .vertex(io, want.map(|w| w[j]), kind, &[], reference)
+                    .map_err(|m| format!("triangle {t}: {m}"))?;
                 st.touch(tri[j]);
             }
             tri
         };
-        if is_hit {
-            for &v in &tri {
-                st.touch(v);
+        st.last_hit = is_hit;
+        // Each edge closes the open edge it matches (the named one first), or opens its twin.
+        let mut closed = [false; 3];
+        for (r, c) in closed.iter_mut().enumerate() {
+            let e = [tri[r], tri[(r + 1) % 3]];
+            let slot = match hit_slot {
+                Some(s) if st.open.edge[s] == e && st.open.live[s] => Some(s),
+                _ => st.open.find(e),
+            };
+            if let Some(s) = slot {
+                st.open.close(s);
+                *c = true;
             }
         }
-        st.last_hit = is_hit;
-        for j in 0..3 {
-            st.push_edge([tri[(j + 1) % 3], tri[j]]);
+        for r in 0..3 {
+            if !closed[r] {
+                st.open.open([tri[(r + 1) % 3], tri[r]]);
+            }
         }
         out.push(tri);
     }
@@ -213,7 +493,74 @@ mod tests {
             }
         }
         let bytes = round_trip(&tris, (nx * ny) as usize);
-        assert!(bytes * 8 < tris.len() * 6, "{} bits per triangle", bytes as f64 * 8.0 / tris.len() as f64);
+        assert!(bytes * 8 < tris.len() * 3, "{} bits per triangle", bytes as f64 * 8.0 / tris.len() as f64);
+    }
+
+    #[test]
+    fn rings_along_older_rings_are_cheap() {
+        // A tube coded ring by ring: each ring's first triangles meet the previous ring's edges,
+        // opened a whole ring earlier (far beyond any recent-edge window); the cursor follows them.
+        // The vertices of a ring are numbered in a stride that makes no index the "next" one.
+        let (around, rings) = (48u32, 20u32);
+        let id = |ring: u32, k: u32| ring * around + (k * 7) % around;
+        let mut tris = vec![];
+        for j in 0..rings - 1 {
+            for k in 0..around {
+                let (a, b) = (id(j, k), id(j, (k + 1) % around));
+                let (c, d) = (id(j + 1, (k + 1) % around), id(j + 1, k));
+                tris.push([a, b, c]);
+                tris.push([a, c, d]);
+            }
+        }
+        let bytes = round_trip(&tris, (around * rings) as usize);
+        assert!(bytes * 8 < tris.len() * 5, "{} bits per triangle", bytes as f64 * 8.0 / tris.len() as f64);
+    }
+
+    #[test]
+    fn ranks_match_a_plain_list() {
+        let mut s = 99u64;
+        let mut rnd = move |m: u64| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 33) % m
+        };
+        let mut r = Ranks::default();
+        let mut live: Vec<bool> = Vec::new();
+        for _ in 0..3000 {
+            if live.is_empty() || rnd(3) > 0 {
+                r.push();
+                live.push(true);
+            } else {
+                let slot = rnd(live.len() as u64) as usize;
+                if live[slot] {
+                    r.remove(slot);
+                    live[slot] = false;
+                }
+            }
+            let slot = rnd(live.len() as u64 + 1) as usize;
+            assert_eq!(r.rank(slot) as usize, live[..slot].iter().filter(|&&x| x).count());
+            let alive: Vec<usize> = (0..live.len()).filter(|&i| live[i]).collect();
+            if !alive.is_empty() {
+                let k = rnd(alive.len() as u64) as usize;
+                assert_eq!(r.select(k as u32), alive[k]);
+            }
+        }
+    }
+
+    #[test]
+    fn garbage_decodes_to_an_error_or_valid_indices() {
+        let mut s = 5u64;
+        for len in 0..200usize {
+            let data: Vec<u8> = (0..len)
+                .map(|_| {
+                    s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
+                    (s >> 56) as u8
+                })
+                .collect();
+            let v = 1 + len % 17;
+            if let Ok(tris) = code_triangles(&mut RangeDecoder::new(&data), 300, v, None) {
+                assert!(tris.iter().flatten().all(|&i| (i as usize) < v));
+            }
+        }
     }
 
     #[test]

@@ -7,10 +7,10 @@ use crate::error::{Error, Result};
 
 /// First 8 bytes of every `.hym` file.
 pub const MAGIC: [u8; 8] = [0x89, b'H', b'Y', b'M', b'\r', b'\n', 0x1A, b'\n'];
-/// Format version written by this build.
-/// Format version. 2: predictive frames weld twins, give twins their own context and have the
-/// smoothed-velocity predictor (version 1 was a development format and is not read).
-pub const VERSION: u16 = 2;
+/// Format version written and read by this build. 3: the triangle block is coded against all open
+/// edges (`connectivity.rs`). 2 (not read): predictive frames weld twins, give twins their own
+/// context and have the smoothed-velocity predictor. 1: a development format.
+pub const VERSION: u16 = 3;
 /// Last 4 bytes of every `.hym` file.
 pub const TRAILER_MAGIC: [u8; 4] = *b"HYMI";
 /// Limits on counts (checked before any allocation they size).
@@ -356,8 +356,9 @@ fn parse_head(bytes: &[u8]) -> Result<(Header, TriangleBlock, Cursor<'_>)> {
     let triangles_crc = c.u32("triangle block checksum")?;
     let triangles_offset = c.pos as u64;
     c.take(triangles_len as usize, "triangle block")?;
-    // A coded triangle costs well over 1/64 byte; a key frame's vertex well over 1/256 byte.
-    if triangle_count as u64 > (triangles_len as u64 + 8) * 64 {
+    // A coded triangle takes at least four adaptive decisions, each at least 0.011 bits (its
+    // probability is at most 4065/4096): more than 1/256 byte. A key frame's vertex likewise.
+    if triangle_count as u64 > (triangles_len as u64 + 8) * 256 {
         return Err(Error::corrupt(
             triangles_offset,
             None,

@@ -267,6 +267,22 @@ fn make_row(seq: &str, system: &str, is_hymesh: bool, anim: &Animation, pct: f64
     }
 }
 
+/// Decodes are timed as the best of this many runs (decoding is short, so one run is noisy).
+pub const DECODE_RUNS: usize = 3;
+
+/// Runs `f` `runs` times; returns its last result and the shortest time.
+fn best_of<T>(runs: usize, mut f: impl FnMut() -> Result<T, String>) -> Result<(T, f64), String> {
+    let mut best = f64::INFINITY;
+    let mut out = None;
+    for _ in 0..runs.max(1) {
+        let t = Instant::now();
+        let r = f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+        out = Some(r);
+    }
+    Ok((out.expect("at least one run"), best))
+}
+
 fn run_hymesh(anim: &Animation, pct: f64, mode: Mode, device: Device) -> Result<(Measure, hymesh::Encoded), String> {
     let mut opts = EncodeOptions::new(Threshold::Percent(pct));
     opts.mode = mode;
@@ -274,9 +290,9 @@ fn run_hymesh(anim: &Animation, pct: f64, mode: Mode, device: Device) -> Result<
     let t0 = Instant::now();
     let enc = Encoder::new(opts).encode(anim).map_err(|e| e.to_string())?;
     let encode_s = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let decoded = Decoder::new(enc.bytes.clone()).and_then(|mut d| d.decode_all()).map_err(|e| e.to_string())?;
-    let decode_s = t1.elapsed().as_secs_f64();
+    let (decoded, decode_s) = best_of(DECODE_RUNS, || {
+        Decoder::new(enc.bytes.clone()).and_then(|mut d| d.decode_all()).map_err(|e| e.to_string())
+    })?;
     let mut note = format!("device {}", enc.stats.device);
     let violation = decoded.triangles != anim.triangles;
     if violation {
@@ -289,9 +305,7 @@ fn run_grid(anim: &Animation, grid: &Grid, codec: GridCodec) -> Result<Measure, 
     let t0 = Instant::now();
     let bytes = grid_encode(codec, grid, &anim.triangles, &anim.frames);
     let encode_s = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let dec = grid_decode(codec, &bytes)?;
-    let decode_s = t1.elapsed().as_secs_f64();
+    let (dec, decode_s) = best_of(DECODE_RUNS, || grid_decode(codec, &bytes))?;
     let violation = !same_triangles(&anim.triangles, &dec.triangles);
     let note = if violation { "decoded triangle list differs".into() } else { String::new() };
     let decoded = Animation { triangles: dec.triangles, frames: dec.frames, frame_rate: None, start_frame: None };

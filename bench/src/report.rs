@@ -268,11 +268,13 @@ pub fn markdown(res: &Results) -> String {
     );
     let _ = writeln!(
         s,
-        "- Throughput is vertex-frames per second from a single timed run of the whole sequence (not a best of \
-           several): hymesh uses all cores, the grid peers and Draco one core (Draco's timing is DracoPy's encode / \
-           decode calls from Python). Decode throughput is also given against the memory-bandwidth bound of \
-           writing 12 bytes per vertex: this run measured memcpy at {:.2} GB/s (best of 8 copies of 256 MiB), a \
-           bound of {} M vertex-frames/s.\n",
+        "- Throughput is vertex-frames per second over the whole sequence. Encoding is one timed run: hymesh \
+           uses all cores, the grid peers and Draco one core. Decoding is on one core for every system, the best \
+           of {} timed runs for hymesh (opening the stream, triangle list included, and every frame) and the grid \
+           peers, one run for Draco (DracoPy's encode / decode calls from Python). Decode throughput is also given \
+           against the memory-bandwidth bound of writing 12 bytes per vertex: this run measured memcpy at {:.2} GB/s \
+           (best of 8 copies of 256 MiB), a bound of {} M vertex-frames/s.\n",
+        crate::DECODE_RUNS,
         m.memcpy_bytes_per_s / 1e9,
         mvfs(bound)
     );
