@@ -120,6 +120,59 @@ pub struct Adjacency {
     list: Vec<u32>,
     /// Per vertex, the same row in fixed-size slots (see [`Slots`]).
     slots: Vec<Slots>,
+    /// Per vertex `v`, its parallelograms (`par_start[v]..par_start[v + 1]` in `par`; empty in a
+    /// welded adjacency): see [`Adjacency::parallelograms`].
+    par_start: Vec<u32>,
+    par: Vec<[u32; 3]>,
+}
+
+/// Most parallelograms kept per vertex (the first in sorted order). Part of the format.
+pub const MAX_PARALLELOGRAMS: usize = 8;
+
+/// Per vertex, its parallelograms (see [`Adjacency::parallelograms`]) in compressed rows. Edges are
+/// grouped by sorting (no hashing), so the result depends only on the triangle list.
+fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>) {
+    // (low end, high end, opposite vertex) per edge of every proper triangle.
+    let mut edges: Vec<[u32; 3]> = triangles
+        .iter()
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| (x as usize) < n))
+        .flat_map(|t| {
+            (0..3).map(move |e| {
+                let (a, b) = (t[(e + 1) % 3], t[(e + 2) % 3]);
+                [a.min(b), a.max(b), t[e]]
+            })
+        })
+        .collect();
+    edges.sort_unstable();
+    let mut cand: Vec<(u32, [u32; 3])> = Vec::new();
+    for group in edges.chunk_by(|x, y| x[0] == y[0] && x[1] == y[1]) {
+        for x in group {
+            for y in group {
+                let (v, c) = (x[2], y[2]);
+                // Both ends and the opposite vertex come before v.
+                if c != v && x[1] < v && c < v {
+                    cand.push((v, [x[0], x[1], c]));
+                }
+            }
+        }
+    }
+    cand.sort_unstable();
+    cand.dedup();
+    let mut start = vec![0u32; n + 1];
+    let mut par = Vec::with_capacity(cand.len());
+    let mut i = 0;
+    for v in 0..n {
+        let mut k = 0;
+        while i < cand.len() && cand[i].0 as usize == v {
+            if k < MAX_PARALLELOGRAMS {
+                par.push(cand[i].1);
+                k += 1;
+            }
+            i += 1;
+        }
+        start[v + 1] = par.len() as u32;
+    }
+    (start, par)
 }
 
 /// A vertex's neighbours in fixed-size slots, for loops whose trip count does not depend on the
@@ -145,7 +198,19 @@ impl Adjacency {
         let edges = triangles.iter().flat_map(|t| (0..3).map(move |e| (t[e] as usize, t[(e + 1) % 3] as usize)));
         let pairs =
             edges.filter(move |&(a, b)| a != b && a < n && b < n).flat_map(|(a, b)| [(a, b as u32), (b, a as u32)]);
-        Adjacency::from_pairs(n, pairs)
+        let mut adj = Adjacency::from_pairs(n, pairs);
+        (adj.par_start, adj.par) = parallelograms(n, triangles);
+        adj
+    }
+
+    /// The parallelograms that predict `v` from vertices before it: each `[a, b, c]` has
+    /// `a, b, c < v`, `(v, a, b)` a triangle and `(a, b, c)` a triangle across the edge `ab`
+    /// (so `a + b - c` continues the surface to `v`); sorted, at most [`MAX_PARALLELOGRAMS`].
+    pub fn parallelograms(&self, v: usize) -> &[[u32; 3]] {
+        match (self.par_start.get(v), self.par_start.get(v + 1)) {
+            (Some(&a), Some(&b)) => &self.par[a as usize..b as usize],
+            _ => &[],
+        }
     }
 
     /// The adjacency of the mesh with the copies of each vertex welded: `rep[v]` is the first copy of
@@ -211,7 +276,7 @@ impl Adjacency {
                 s
             })
             .collect();
-        Adjacency { start: out_start, below, list, slots }
+        Adjacency { start: out_start, below, list, slots, par_start: Vec::new(), par: Vec::new() }
     }
 
     /// The row of `v` in fixed-size slots.
@@ -290,5 +355,20 @@ mod tests {
         }
         assert!(!adj.slots(0).fits);
         assert_eq!(adj.slots(5).earlier, [0, 4, pad, pad]);
+    }
+
+    #[test]
+    fn parallelograms_continue_across_edges() {
+        // Two quads in a strip, (0 1 2 3) and (2 3 4 5), plus a degenerate triangle.
+        let tris = [[0, 1, 2], [2, 1, 3], [2, 3, 4], [4, 3, 5], [5, 5, 1]];
+        let adj = Adjacency::new(6, &tris);
+        assert!(adj.parallelograms(0).is_empty() && adj.parallelograms(2).is_empty());
+        // 3 closes (2, 1, 3) across {1, 2} from (0, 1, 2).
+        assert_eq!(adj.parallelograms(3), &[[1, 2, 0]]);
+        // 4 closes (2, 3, 4) across {2, 3} from (2, 1, 3); 5 closes (4, 3, 5) across {3, 4}.
+        assert_eq!(adj.parallelograms(4), &[[2, 3, 1]]);
+        assert_eq!(adj.parallelograms(5), &[[3, 4, 2]]);
+        // A welded adjacency has none.
+        assert!(adj.welded(&[u32::MAX; 6]).parallelograms(5).is_empty());
     }
 }

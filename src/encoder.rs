@@ -15,7 +15,7 @@ use crate::container::{FrameKind, Header, Writer};
 use crate::delta::{choose_depth, code_delta, delta_range, DeltaModels, DeltaParams};
 use crate::error::{Error, Result};
 use crate::field::MAX_LEVEL as FIELD_LEVELS;
-use crate::intra::{code_intra, intra_quantize, IntraEnc, IntraModels};
+use crate::intra::{code_intra, intra_quantize, IntraEnc, IntraModels, INTRA_PREDICTORS};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
 use crate::predict::{code_predict, code_twins, PredictEnc, PredictModels, PredictScratch};
@@ -610,19 +610,22 @@ impl IntervalCoder {
         let step = ctx.lattice.intra_step();
         let frame = match self.prev.as_ref() {
             None => {
-                let mut enc = RangeEncoder::new();
                 let idx = intra_quantize(orig, step);
-                let rec = code_intra(
-                    &mut enc,
-                    ctx.adj,
-                    orig.len(),
-                    step,
-                    Some(IntraEnc { indices: &idx, orig }),
-                    &mut self.models.intra,
-                )
-                .expect("encoder input in range");
-                self.models.predict = PredictModels::with_twins(code_twins(&mut enc, &rec, Some(orig)), ctx.adj);
-                let payload = enc.finish();
+                // Every key-frame predictor (they give the same reconstruction); the smallest kept.
+                let (payload, rec, models, twins) = (0..INTRA_PREDICTORS)
+                    .map(|predictor| {
+                        let mut enc = RangeEncoder::new();
+                        let mut models = self.models.intra.clone();
+                        let e = IntraEnc { indices: &idx, orig, predictor };
+                        let rec = code_intra(&mut enc, ctx.adj, orig.len(), step, Some(e), &mut models)
+                            .expect("encoder input in range");
+                        let twins = code_twins(&mut enc, &rec, Some(orig));
+                        (enc.finish(), rec, models, twins)
+                    })
+                    .min_by_key(|c| c.0.len())
+                    .expect("at least one predictor");
+                self.models.intra = models;
+                self.models.predict = PredictModels::with_twins(twins, ctx.adj);
                 CodedFrame {
                     kind: FrameKind::Key,
                     stats: FrameStats { kind: Some(FrameKind::Key), bytes: payload.len(), ..Default::default() },

@@ -1,8 +1,12 @@
 //! Intra coder for frame 0 and key frames: per-axis uniform quantization that meets the bound,
 //! spatial prediction from already-decoded mesh neighbours, adaptive arithmetic coding.
 //!
-//! Vertex `v` is predicted by the mean of its neighbours with a smaller index (all decoded before
-//! it), or by vertex `v - 1` when it has none; the quantized residual is coded per axis. A vertex at
+//! Vertex `v` is predicted, as the frame's header chooses, by the mean of its neighbours with a
+//! smaller index (all decoded before it), or by the mean of its parallelogram predictions `a + b - c`
+//! (a triangle `(v, a, b)` across whose edge `ab` lies a triangle `(a, b, c)`, all three decoded
+//! before `v`), or by the mean of the two; where a prediction has no terms, by the neighbour mean,
+//! else by vertex `v - 1`. The quantized residual is coded per axis, with contexts by which
+//! prediction was used. A vertex at
 //! exactly the position of an earlier one (a copy split by a normal or UV seam) is coded as a copy:
 //! one flag and the distance back to the latest such vertex.
 
@@ -11,10 +15,11 @@ use crate::intcoder::IntModel;
 use crate::lattice::round_div;
 use crate::rangecoder::BitIo;
 
-/// Adaptive contexts of the intra coder: by axis, and whether the vertex had decoded neighbours.
+/// Adaptive contexts of the intra coder: by axis, and by the prediction (none, neighbour mean,
+/// parallelograms).
 #[derive(Clone, Debug, Default)]
 pub struct IntraModels {
-    resid: [[IntModel; 3]; 2],
+    resid: [[IntModel; 3]; 3],
     /// "A copy of an earlier vertex", by whether the vertex before was one.
     copy: [crate::rangecoder::Prob; 2],
     /// How far back the copied vertex is, minus one.
@@ -29,11 +34,15 @@ pub fn intra_quantize(orig: &[[i32; 3]], step: i32) -> Vec<[i32; 3]> {
 /// How far back the encoder looks for a vertex to copy (encoder choice, not part of the format).
 const MAX_COPY_BACK: usize = 8;
 
-/// Encoder-side inputs of a key frame: its grid indices and its snapped positions.
+/// Key-frame predictors: neighbour mean, parallelograms, the mean of the two. Part of the format.
+pub const INTRA_PREDICTORS: u32 = 3;
+
+/// Encoder-side inputs of a key frame: its grid indices, its snapped positions, the predictor.
 #[derive(Clone, Copy)]
 pub struct IntraEnc<'a> {
     pub indices: &'a [[i32; 3]],
     pub orig: &'a [[i32; 3]],
+    pub predictor: u32,
 }
 
 /// Codes the grid indices of one key frame; returns the reconstructed lattice positions.
@@ -48,6 +57,10 @@ pub fn code_intra<B: BitIo>(
     models: &mut IntraModels,
 ) -> Result<Vec<[i32; 3]>, String> {
     let indices = enc.map(|e| e.indices);
+    let predictor = io.bits(enc.map_or(0, |e| e.predictor), 2);
+    if predictor >= INTRA_PREDICTORS {
+        return Err(format!("unknown key-frame predictor {predictor}"));
+    }
     let limit = (crate::lattice::MAX_COORD * 2 / step as i64) as i32;
     let mut q = vec![[0i32; 3]; vertex_count];
     // Encoder: the latest vertex at each snapped position.
@@ -64,8 +77,21 @@ pub fn code_intra<B: BitIo>(
                 n += 1;
             }
         }
-        let ctx = (n > 0) as usize;
-        let pred: [i32; 3] = if n > 0 {
+        let par = if predictor > 0 { adj.parallelograms(v) } else { &[] };
+        let ctx = if !par.is_empty() { 2 } else { (n > 0) as usize };
+        let pred: [i32; 3] = if !par.is_empty() {
+            let mut p = [0i64; 3];
+            for &[a, b, c] in par {
+                for x in 0..3 {
+                    p[x] += q[a as usize][x] as i64 + q[b as usize][x] as i64 - q[c as usize][x] as i64;
+                }
+            }
+            let k = par.len() as i64;
+            // Predictor 2: (parallelogram mean + neighbour mean) / 2, over one denominator.
+            let p = if predictor == 2 { [0, 1, 2].map(|x| p[x] * n + sum[x] * k) } else { p };
+            let d = if predictor == 2 { 2 * k * n } else { k };
+            p.map(|s| round_div(s, d).clamp(-(limit as i64), limit as i64) as i32)
+        } else if n > 0 {
             sum.map(|s| round_div(s, n) as i32)
         } else if v > 0 {
             q[v - 1]
