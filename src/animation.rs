@@ -129,50 +129,81 @@ pub struct Adjacency {
 /// Most parallelograms kept per vertex (the first in sorted order). Part of the format.
 pub const MAX_PARALLELOGRAMS: usize = 8;
 
-/// Per vertex, its parallelograms (see [`Adjacency::parallelograms`]) in compressed rows. Edges are
-/// grouped by sorting (no hashing), so the result depends only on the triangle list.
+/// Per vertex, its parallelograms (see [`Adjacency::parallelograms`]) in compressed rows, found
+/// through each vertex's triangles (counting sorts, no hashing): the result depends only on the
+/// triangle list.
 fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>) {
-    // (low end, high end, opposite vertex) per edge of every proper triangle.
-    let mut edges: Vec<[u32; 3]> = triangles
-        .iter()
-        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| (x as usize) < n))
-        .flat_map(|t| {
-            (0..3).map(move |e| {
-                let (a, b) = (t[(e + 1) % 3], t[(e + 2) % 3]);
-                [a.min(b), a.max(b), t[e]]
-            })
-        })
-        .collect();
-    edges.sort_unstable();
+    let proper = |t: &[u32; 3]| t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| (x as usize) < n);
+    // Triangles by vertex.
+    let mut ts = vec![0u32; n + 1];
+    for t in triangles.iter().filter(|t| proper(t)) {
+        for &x in t {
+            ts[x as usize + 1] += 1;
+        }
+    }
+    for v in 0..n {
+        ts[v + 1] += ts[v];
+    }
+    let mut fill = ts.clone();
+    let mut tl = vec![0u32; ts[n] as usize];
+    for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
+        for &x in t {
+            tl[fill[x as usize] as usize] = i as u32;
+            fill[x as usize] += 1;
+        }
+    }
+    // Candidates (v, [a, b, c]), then grouped by v with a counting sort.
     let mut cand: Vec<(u32, [u32; 3])> = Vec::new();
-    for group in edges.chunk_by(|x, y| x[0] == y[0] && x[1] == y[1]) {
-        for x in group {
-            for y in group {
-                let (v, c) = (x[2], y[2]);
-                // Both ends and the opposite vertex come before v.
-                if c != v && x[1] < v && c < v {
-                    cand.push((v, [x[0], x[1], c]));
+    for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
+        for e in 0..3 {
+            let (v, a, b) = (t[e], t[(e + 1) % 3].min(t[(e + 2) % 3]), t[(e + 1) % 3].max(t[(e + 2) % 3]));
+            if b >= v {
+                continue;
+            }
+            // The other triangles with the edge {a, b}: among a's (or b's, if fewer) triangles.
+            let pick = |x: u32| &tl[ts[x as usize] as usize..ts[x as usize + 1] as usize];
+            let (ra, rb) = (pick(a), pick(b));
+            let row = if ra.len() <= rb.len() { ra } else { rb };
+            for &u in row {
+                let o = triangles[u as usize];
+                if u as usize == i || !o.contains(&a) || !o.contains(&b) {
+                    continue;
+                }
+                let c = o[0] ^ o[1] ^ o[2] ^ a ^ b;
+                if c < v {
+                    cand.push((v, [a, b, c]));
                 }
             }
         }
     }
-    cand.sort_unstable();
-    cand.dedup();
     let mut start = vec![0u32; n + 1];
-    let mut par = Vec::with_capacity(cand.len());
-    let mut i = 0;
+    for &(v, _) in &cand {
+        start[v as usize + 1] += 1;
+    }
     for v in 0..n {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut grouped = vec![[0u32; 3]; cand.len()];
+    for &(v, p) in &cand {
+        grouped[fill[v as usize] as usize] = p;
+        fill[v as usize] += 1;
+    }
+    let mut par = Vec::with_capacity(grouped.len());
+    let mut out_start = vec![0u32; n + 1];
+    for v in 0..n {
+        let row = &mut grouped[start[v] as usize..start[v + 1] as usize];
+        row.sort_unstable();
         let mut k = 0;
-        while i < cand.len() && cand[i].0 as usize == v {
-            if k < MAX_PARALLELOGRAMS {
-                par.push(cand[i].1);
+        for i in 0..row.len() {
+            if k < MAX_PARALLELOGRAMS && (i == 0 || row[i] != row[i - 1]) {
+                par.push(row[i]);
                 k += 1;
             }
-            i += 1;
         }
-        start[v + 1] = par.len() as u32;
+        out_start[v + 1] = par.len() as u32;
     }
-    (start, par)
+    (out_start, par)
 }
 
 /// A vertex's neighbours in fixed-size slots, for loops whose trip count does not depend on the

@@ -131,12 +131,8 @@ const NONE: u32 = u32::MAX;
 struct Open {
     edge: Vec<[u32; 2]>,
     live: Vec<bool>,
-    /// Per slot, the previous slot of the same edge (`NONE`: none).
-    same: Vec<u32>,
     ranks: Ranks,
     count: u32,
-    /// The newest slot of each edge with a live slot (dead slots are skipped when met).
-    by_edge: foldhash::HashMap<[u32; 2], u32>,
     /// Per vertex, the newest node of its list of open edges; node `2 * slot + end` is slot's
     /// membership in the list of its end `edge[slot][end]`, newest first (dead ones unlinked when met).
     head: Vec<u32>,
@@ -153,7 +149,6 @@ impl Open {
         let slot = self.edge.len() as u32;
         self.edge.push(e);
         self.live.push(true);
-        self.same.push(self.by_edge.insert(e, slot).unwrap_or(NONE));
         self.ranks.push();
         self.count += 1;
         for end in 0..2 {
@@ -172,47 +167,27 @@ impl Open {
         self.live[slot] = false;
         self.ranks.remove(slot);
         self.count -= 1;
-        self.find(self.edge[slot]);
     }
 
-    /// The newest live slot of edge `e` (dropping dead ones from the edge's head).
+    /// The newest live slot of edge `e`: from the open edges at its first end (a few).
     fn find(&mut self, e: [u32; 2]) -> Option<usize> {
-        let mut s = *self.by_edge.get(&e)?;
-        while s != NONE && !self.live[s as usize] {
-            s = self.same[s as usize];
+        let mut walk = Walk::new(self, e[0]);
+        while let Some(s) = walk.next(self) {
+            if self.edge[s as usize] == e {
+                return Some(s as usize);
+            }
         }
-        if s == NONE {
-            self.by_edge.remove(&e);
-            None
-        } else {
-            self.by_edge.insert(e, s);
-            Some(s as usize)
-        }
+        None
     }
 
     /// The live slots at vertex `v`, newest first, unlinking dead ones on the way.
-    fn at(&mut self, v: u32) -> impl Iterator<Item = u32> + '_ {
-        let mut prev = NONE;
-        let mut node = self.head[v as usize];
-        std::iter::from_fn(move || {
-            while node != NONE {
-                let next = self.link[node as usize];
-                let slot = node / 2;
-                if self.live[slot as usize] {
-                    prev = node;
-                    node = next;
-                    return Some(slot);
-                }
-                // Unlink the dead node.
-                if prev == NONE {
-                    self.head[v as usize] = next;
-                } else {
-                    self.link[prev as usize] = next;
-                }
-                node = next;
-            }
-            None
-        })
+    fn at(&mut self, v: u32) -> Vec<u32> {
+        let mut out = Vec::new();
+        let mut walk = Walk::new(self, v);
+        while let Some(s) = walk.next(self) {
+            out.push(s);
+        }
+        out
     }
 
     /// Open edges newer than `slot`.
@@ -224,7 +199,7 @@ impl Open {
     /// with exactly one end in `{a, b}`, newest edge first, each vertex once, `next` left out, at
     /// most `NEAR`.
     fn near(&mut self, a: u32, b: u32, next: u64) -> Vec<u32> {
-        let mut slots: Vec<u32> = self.at(a).collect();
+        let mut slots: Vec<u32> = self.at(a);
         if b != a {
             slots.extend(self.at(b));
             slots.sort_unstable_by(|x, y| y.cmp(x));
@@ -247,6 +222,38 @@ impl Open {
             }
         }
         out
+    }
+}
+
+/// A walk along a vertex's list of open edges, newest first, that unlinks the dead nodes it meets.
+struct Walk {
+    v: u32,
+    prev: u32,
+    node: u32,
+}
+
+impl Walk {
+    fn new(open: &Open, v: u32) -> Walk {
+        Walk { v, prev: NONE, node: open.head[v as usize] }
+    }
+
+    fn next(&mut self, open: &mut Open) -> Option<u32> {
+        while self.node != NONE {
+            let next = open.link[self.node as usize];
+            let slot = self.node / 2;
+            if open.live[slot as usize] {
+                self.prev = self.node;
+                self.node = next;
+                return Some(slot);
+            }
+            if self.prev == NONE {
+                open.head[self.v as usize] = next;
+            } else {
+                open.link[self.prev as usize] = next;
+            }
+            self.node = next;
+        }
+        None
     }
 }
 
