@@ -216,6 +216,9 @@ pub struct Slots {
     pub earlier: [u32; Slots::EARLIER],
     pub all: [u32; Slots::ALL],
     pub fits: bool,
+    /// When it fits: how many neighbours are below the vertex, and how many there are.
+    pub below: u8,
+    pub len: u8,
 }
 
 impl Slots {
@@ -298,11 +301,11 @@ impl Adjacency {
         let slots = (0..n)
             .map(|v| {
                 let (a, b, e) = (out_start[v] as usize, out_start[v + 1] as usize, below[v] as usize);
-                let mut s = Slots { earlier: [pad; Slots::EARLIER], all: [pad; Slots::ALL], fits: false };
+                let mut s = Slots { earlier: [pad; Slots::EARLIER], all: [pad; Slots::ALL], ..Default::default() };
                 if e - a <= Slots::EARLIER && b - a <= Slots::ALL {
                     s.earlier[..e - a].copy_from_slice(&list[a..e]);
                     s.all[..b - a].copy_from_slice(&list[a..b]);
-                    s.fits = true;
+                    (s.fits, s.below, s.len) = (true, (e - a) as u8, (b - a) as u8);
                 }
                 s
             })
@@ -378,6 +381,7 @@ mod tests {
             let s = adj.slots(v);
             assert_eq!(s.fits, below <= Slots::EARLIER && row.len() <= Slots::ALL, "vertex {v}");
             if s.fits {
+                assert_eq!((s.below as usize, s.len as usize), (below, row.len()));
                 assert_eq!(&s.earlier[..below], &row[..below]);
                 assert!(s.earlier[below..].iter().all(|&x| x == pad));
                 assert_eq!(&s.all[..row.len()], row);

@@ -268,9 +268,12 @@ impl Frame<'_, '_> {
     fn run<B: BitIo, const VEL: u8, const FIELD: bool>(&mut self, io: &mut B) -> Result<(), String> {
         let n = self.prev.len();
         let s = self.step as i64;
-        // Indexed by vertex, with a zero entry at n for the slots' padding.
-        self.done.clear();
-        self.done.resize(n + 1, [0; 4]);
+        // Indexed by vertex, with a zero entry at n for the slots' padding (never written; the
+        // other entries are written before they are read, so they need no clearing).
+        if self.done.len() != n + 1 {
+            self.done.clear();
+            self.done.resize(n + 1, [0; 4]);
+        }
         self.smooth.clear();
         if VEL == 2 {
             self.smooth.reserve(n);
@@ -278,7 +281,6 @@ impl Frame<'_, '_> {
         for v in 0..n {
             let p = self.prev[v];
             let twin = self.twin.get(v).map_or(usize::MAX, |&t| t as usize);
-            let (row, below) = self.adj.row(v);
             // The neighbours' motion (lanes 0-2) and |residual| sum (lane 3).
             let mut acc = [0i64; 4];
             let cnt: i64;
@@ -298,7 +300,9 @@ impl Frame<'_, '_> {
                 if VEL == 2 {
                     sv = self.vel[v].map(|x| x as i64);
                 }
+                let (len, below);
                 if sl.fits {
+                    (len, below) = (sl.len as usize, sl.below as usize);
                     // Fixed trip counts; the padding (index n) reads zeros.
                     for &u in &sl.earlier {
                         let d = self.done[u as usize];
@@ -315,6 +319,9 @@ impl Frame<'_, '_> {
                         }
                     }
                 } else {
+                    let row;
+                    (row, below) = self.adj.row(v);
+                    len = row.len();
                     for &u in &row[..below] {
                         let d = self.done[u as usize];
                         for a in 0..4 {
@@ -331,7 +338,7 @@ impl Frame<'_, '_> {
                     }
                 }
                 if VEL == 2 {
-                    let k = row.len() as i64 + 1;
+                    let k = len as i64 + 1;
                     base = [mean(sv[0], k) as i32, mean(sv[1], k) as i32, mean(sv[2], k) as i32];
                 }
                 if !self.corr {
