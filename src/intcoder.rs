@@ -83,6 +83,33 @@ impl IntModel {
         (if neg { -m } else { m }) as i32
     }
 
+    /// Encoder: the cost in 1/256 bits of coding `value` with the model as it is now (no update).
+    pub fn cost(&self, value: i32) -> u32 {
+        let mut c = self.zero.cost(value == 0);
+        if value == 0 {
+            return c;
+        }
+        c += self.sign.cost(value < 0);
+        let m = value.unsigned_abs();
+        let class = 31 - m.leading_zeros();
+        for i in 0..class.min(MAX_CLASS) {
+            c += self.class[i as usize].cost(true);
+        }
+        if class < MAX_CLASS {
+            c += self.class[class as usize].cost(false);
+        }
+        if class >= 1 {
+            let ci = class as usize;
+            let hi = (m >> (class - 1)) & 1;
+            c += self.mant_hi[ci].cost(hi == 1);
+            if class >= 2 {
+                c += self.mant_lo[ci][hi as usize].cost((m >> (class - 2)) & 1 == 1);
+                c += 256 * (class - 2);
+            }
+        }
+        c
+    }
+
     /// Codes an unsigned value in `[0, 2^31 - 2]`.
     pub fn code_unsigned<B: BitIo>(&mut self, io: &mut B, value: u32) -> u32 {
         self.magnitude(io, value.wrapping_add(1)).wrapping_sub(1)
@@ -150,6 +177,22 @@ mod tests {
             assert_eq!(m[i % 2].code(&mut dec, 0), v);
             assert_eq!(m[1].code_unsigned(&mut dec, 0), v.unsigned_abs().min((1 << 31) - 2));
         }
+    }
+
+    #[test]
+    fn cost_matches_the_coded_size() {
+        // Coding many values whose cost the model predicts: the stream is as long as the costs say.
+        let values: Vec<i32> = (0..5000).map(|i| [0, 0, 0, 1, -1, 0, 2, 0, -5, 0, 0, 37][i % 12]).collect();
+        let mut m = IntModel::default();
+        let mut enc = RangeEncoder::new();
+        let mut predicted = 0u64;
+        for &v in &values {
+            predicted += m.cost(v) as u64;
+            m.code(&mut enc, v);
+        }
+        let bytes = enc.finish().len() as f64;
+        let predicted = predicted as f64 / 256.0 / 8.0;
+        assert!((bytes - predicted).abs() < 0.01 * predicted + 8.0, "{bytes} bytes, {predicted} predicted");
     }
 
     #[test]

@@ -129,10 +129,11 @@ pub fn mean(sum: i64, n: i64) -> i64 {
 }
 
 /// Encoder: the residual of vertex `v` from prediction `pred`: the nearest lattice point, then the
-/// cheapest one toward the prediction that still meets the bound. Out of line, to keep the
+/// one toward the prediction that still meets the bound and costs the fewest bits in the residual
+/// models as they stand. Out of line, to keep the
 /// decoder's loop small.
 #[inline(never)]
-fn choose_residual(e: &PredictEnc<'_>, v: usize, pred: [i32; 3], step: i32) -> [i32; 3] {
+fn choose_residual(e: &PredictEnc<'_>, v: usize, pred: [i32; 3], step: i32, models: &[IntModel; 3]) -> [i32; 3] {
     let s = step as i64;
     let o = e.orig[v];
     let mut r = [0i32; 3];
@@ -141,8 +142,13 @@ fn choose_residual(e: &PredictEnc<'_>, v: usize, pred: [i32; 3], step: i32) -> [
     }
     let at = |r: [i32; 3]| [pred[0] + r[0] * step, pred[1] + r[1] * step, pred[2] + r[2] * step];
     debug_assert!(within(at(r), o, e.r2));
+    // Cost: the bits the residual models would spend now (then the smaller magnitude sum).
+    let cost = |c: [i32; 3]| {
+        let bits: u32 = (0..3).map(|a| models[a].cost(c[a])).sum();
+        (bits, c.iter().map(|x| x.unsigned_abs()).sum::<u32>())
+    };
     let mut best = r;
-    let mut best_cost = r.iter().map(|x| x.unsigned_abs()).sum::<u32>();
+    let mut best_cost = cost(r);
     for mask in 1..8u32 {
         let mut c = r;
         let mut changed = false;
@@ -152,10 +158,15 @@ fn choose_residual(e: &PredictEnc<'_>, v: usize, pred: [i32; 3], step: i32) -> [
                 changed = true;
             }
         }
-        let cost = c.iter().map(|x| x.unsigned_abs()).sum::<u32>();
-        if changed && cost < best_cost && within(at(c), o, e.r2) {
-            best = c;
-            best_cost = cost;
+        if !changed {
+            continue;
+        }
+        if within(at(c), o, e.r2) {
+            let k = cost(c);
+            if k < best_cost {
+                best = c;
+                best_cost = k;
+            }
         }
     }
     best
@@ -368,7 +379,7 @@ impl Frame<'_, '_> {
             // Encoder: nearest lattice point, then the cheapest one toward the prediction that still
             // meets the bound.
             let want: [i32; 3] = match self.enc {
-                Some(e) => choose_residual(e, v, pred, self.step),
+                Some(e) => choose_residual(e, v, pred, self.step, &self.resid[ctx]),
                 None => [0; 3],
             };
             let mut q = [0i32; 3];

@@ -29,7 +29,46 @@ impl Default for Prob {
     }
 }
 
+/// `floor(256 log2 x)` for `x >= 1`, in integers (so that encoder decisions built on it are the same
+/// on every machine).
+const fn log2_q8(x: u32) -> u32 {
+    let ip = 31 - x.leading_zeros();
+    // x normalised to [2^32, 2^33) in Q32, then one fraction bit per squaring.
+    let mut m = (x as u128) << (32 - ip);
+    let mut frac = 0u32;
+    let mut i = 0;
+    while i < 8 {
+        m = (m * m) >> 32;
+        frac <<= 1;
+        if m >= 1 << 33 {
+            m >>= 1;
+            frac |= 1;
+        }
+        i += 1;
+    }
+    ip * 256 + frac
+}
+
+/// `COST[p] = 256 log2(4096 / p)`: the cost in 1/256 bits of an outcome of probability `p / 4096`.
+static COST: [u16; PROB_ONE as usize + 1] = {
+    let mut t = [0u16; PROB_ONE as usize + 1];
+    let mut p = 1;
+    while p <= PROB_ONE as usize {
+        t[p] = (PROB_BITS * 256 - log2_q8(p as u32)) as u16;
+        p += 1;
+    }
+    t[0] = u16::MAX;
+    t
+};
+
 impl Prob {
+    /// Encoder: the cost in 1/256 bits of coding `bit` in this context now (no update).
+    #[inline]
+    pub fn cost(&self, bit: bool) -> u32 {
+        let p = self.0 as usize;
+        COST[if bit { PROB_ONE as usize - p } else { p }] as u32
+    }
+
     #[inline]
     fn update(&mut self, bit: bool) {
         let p = self.0 as u32;
@@ -287,6 +326,18 @@ mod tests {
         assert!(dec.overrun() <= 8);
         // 20000 bits at p=0.2 carry ~0.72 bits each (adaptation costs a little more), plus 2500*7 raw bits.
         assert!(bytes.len() < (20000.0 * 0.80 / 8.0 + 2500.0 * 7.0 / 8.0) as usize, "{} bytes", bytes.len());
+    }
+
+    #[test]
+    fn costs_are_log2_in_256ths() {
+        for p in [1u32, 31, 100, 2048, 3000, 4065, 4096] {
+            let want = 256.0 * (4096.0 / p as f64).log2();
+            let got = COST[p as usize] as f64;
+            assert!((got - want).abs() <= 1.0, "p {p}: {got} vs {want}");
+        }
+        let half = Prob::default();
+        assert_eq!(half.cost(false), 256);
+        assert_eq!(half.cost(true), 256);
     }
 
     #[test]
