@@ -7,8 +7,9 @@
 //! with the velocity averaged over the vertex's one-ring, which removes most of the quantization
 //! noise that a single vertex's velocity carries. Copies of a vertex split by seams (twins) are
 //! welded: a vertex on a seam sees the neighbours of all its copies. The residual is quantized per
-//! axis at the intra step, choosing among the lattice points that meet the bound the one with the
-//! smallest residual (the guarantee is a ball, not a cube), and coded with adaptive models whose
+//! axis at the intra step, choosing among the lattice points toward the prediction that meet the
+//! bound the one that costs the fewest bits (the guarantee is a ball, not a cube), and coded with
+//! adaptive models whose
 //! context is the size of the neighbours' residuals (twins have their own).
 
 use crate::animation::Adjacency;
@@ -376,7 +377,7 @@ impl Frame<'_, '_> {
                 pred[a] = (p[a] as i64 + base[a] as i64 + c).clamp(-(1 << 29), 1 << 29) as i32;
             }
             let ctx = if twin < v { TWIN_CTX } else { ctx_of(acc[3], cnt) };
-            // Encoder: nearest lattice point, then the cheapest one toward the prediction that still
+            // Encoder: nearest lattice point, then the cheapest (in bits) one toward the prediction that still
             // meets the bound.
             let want: [i32; 3] = match self.enc {
                 Some(e) => choose_residual(e, v, pred, self.step, &self.resid[ctx]),
