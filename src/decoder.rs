@@ -139,7 +139,7 @@ impl Decoder {
             self.step(n)?;
         }
         let prev = &self.state.as_ref().expect("decoded").prev;
-        Ok(prev.iter().map(|&q| self.lattice.to_f32(q)).collect())
+        Ok(self.lattice.to_f32_all(prev))
     }
 
     /// Damage found in the stream's structure when it was opened: always empty for a decoder from

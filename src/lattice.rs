@@ -84,6 +84,23 @@ impl Lattice {
         ]
     }
 
+    /// [`Lattice::to_f32`] of every point: the same values, four points at a time (a shape the
+    /// compiler turns into vector instructions).
+    pub fn to_f32_all(&self, q: &[[i32; 3]]) -> Vec<[f32; 3]> {
+        let mut out = Vec::with_capacity(q.len());
+        let o: [f64; 12] = std::array::from_fn(|i| self.origin[i % 3]);
+        let mut chunks = q.chunks_exact(4);
+        for c in &mut chunks {
+            let mut x = [0f32; 12];
+            for i in 0..12 {
+                x[i] = (o[i] + c[i / 3][i % 3] as f64 * self.unit) as f32;
+            }
+            out.extend_from_slice(&[[x[0], x[1], x[2]], [x[3], x[4], x[5]], [x[6], x[7], x[8]], [x[9], x[10], x[11]]]);
+        }
+        out.extend(chunks.remainder().iter().map(|&p| self.to_f32(p)));
+        out
+    }
+
     /// Largest odd step `s` of a per-axis uniform quantizer whose worst error `3 ((s-1)/2)^2` fits
     /// `r2`: the step of key frames and residuals.
     pub fn intra_step(&self) -> i32 {
@@ -124,6 +141,19 @@ pub fn round_div(n: i64, d: i64) -> i64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn to_f32_all_is_to_f32() {
+        let l = Lattice::new(0.003, [1.5, -2.25, 1e3], 10.0).unwrap();
+        let q: Vec<[i32; 3]> = (0..11).map(|i| [i * 977 - 5000, -i * 31, (i * i * 12345) % 99991]).collect();
+        for n in 0..q.len() {
+            let all = l.to_f32_all(&q[..n]);
+            assert_eq!(all.len(), n);
+            for (a, p) in all.iter().zip(&q) {
+                assert_eq!(a.map(f32::to_bits), l.to_f32(*p).map(f32::to_bits));
+            }
+        }
+    }
 
     #[test]
     fn budget_and_step() {
