@@ -180,16 +180,6 @@ impl Open {
         None
     }
 
-    /// The live slots at vertex `v`, newest first, unlinking dead ones on the way.
-    fn at(&mut self, v: u32) -> Vec<u32> {
-        let mut out = Vec::new();
-        let mut walk = Walk::new(self, v);
-        while let Some(s) = walk.next(self) {
-            out.push(s);
-        }
-        out
-    }
-
     /// Open edges newer than `slot`.
     fn newer(&self, slot: usize) -> u32 {
         self.count - 1 - self.ranks.rank(slot)
@@ -197,16 +187,33 @@ impl Open {
 
     /// Third-vertex candidates for edge `(a, b)`: the other ends of the open edges at `a` or `b`
     /// with exactly one end in `{a, b}`, newest edge first, each vertex once, `next` left out, at
-    /// most `NEAR`.
-    fn near(&mut self, a: u32, b: u32, next: u64) -> Vec<u32> {
-        let mut slots: Vec<u32> = self.at(a);
-        if b != a {
-            slots.extend(self.at(b));
-            slots.sort_unstable_by(|x, y| y.cmp(x));
-            slots.dedup();
-        }
-        let mut out = Vec::with_capacity(NEAR);
-        for s in slots {
+    /// most `NEAR`. (The two vertices' lists, both newest first, are merged as they are walked.)
+    fn near(&mut self, a: u32, b: u32, next: u64) -> Near {
+        let mut out = Near { v: [0; NEAR], len: 0 };
+        let mut wa = Walk::new(self, a);
+        let mut wb = Walk::new(self, b);
+        let mut sa = wa.next(self);
+        let mut sb = if b != a { wb.next(self) } else { None };
+        while out.len < NEAR {
+            // The newer of the two heads (an edge at both ends appears in both lists: once).
+            let s = match (sa, sb) {
+                (None, None) => break,
+                (Some(x), Some(y)) if x < y => {
+                    sb = wb.next(self);
+                    y
+                }
+                (None, Some(y)) => {
+                    sb = wb.next(self);
+                    y
+                }
+                (Some(x), _) => {
+                    if sb == Some(x) {
+                        sb = wb.next(self);
+                    }
+                    sa = wa.next(self);
+                    x
+                }
+            };
             let [u, v] = self.edge[s as usize];
             let (ua, va) = (u == a || u == b, v == a || v == b);
             let other = match (ua, va) {
@@ -214,14 +221,24 @@ impl Open {
                 (false, true) => u,
                 _ => continue,
             };
-            if other as u64 != next && !out.contains(&other) {
-                out.push(other);
-                if out.len() == NEAR {
-                    break;
-                }
+            if other as u64 != next && !out.v[..out.len].contains(&other) {
+                out.v[out.len] = other;
+                out.len += 1;
             }
         }
         out
+    }
+}
+
+/// Up to `NEAR` third-vertex candidates.
+struct Near {
+    v: [u32; NEAR],
+    len: usize,
+}
+
+impl Near {
+    fn as_slice(&self) -> &[u32] {
+        &self.v[..self.len]
     }
 }
 
@@ -428,6 +445,7 @@ pub fn code_triangles<B: BitIo>(
             };
             let [a, b] = st.open.edge[slot];
             let near = st.open.near(a, b, st.next);
+            let near = near.as_slice();
             let third = st
                 .vertex(io, want.map(|w| w[(r + 2) % 3]), THIRD, &near, Some(a.max(b)))
                 .map_err(|m| format!("triangle {t}: {m}"))?;
