@@ -126,6 +126,43 @@ pub struct Adjacency {
     par: Vec<[u32; 3]>,
 }
 
+/// `(vertex, neighbour)` pairs that can be visited more than once (the adjacency builder counts, then
+/// fills).
+trait Pairs {
+    fn each(&self, f: impl FnMut(usize, u32));
+}
+
+/// Both directions of every edge of every triangle, except loops and out-of-range indices.
+struct TrianglePairs<'a> {
+    n: usize,
+    triangles: &'a [[u32; 3]],
+}
+
+impl Pairs for TrianglePairs<'_> {
+    fn each(&self, mut f: impl FnMut(usize, u32)) {
+        for t in self.triangles {
+            for e in 0..3 {
+                let (a, b) = (t[e], t[(e + 1) % 3]);
+                if a != b && (a as usize) < self.n && (b as usize) < self.n {
+                    f(a as usize, b);
+                    f(b as usize, a);
+                }
+            }
+        }
+    }
+}
+
+/// The pairs of a clonable iterator.
+struct IterPairs<I>(I);
+
+impl<I: Iterator<Item = (usize, u32)> + Clone> Pairs for IterPairs<I> {
+    fn each(&self, mut f: impl FnMut(usize, u32)) {
+        for (v, nb) in self.0.clone() {
+            f(v, nb);
+        }
+    }
+}
+
 /// Most parallelograms kept per vertex (the first in sorted order). Part of the format.
 pub const MAX_PARALLELOGRAMS: usize = 8;
 
@@ -229,10 +266,7 @@ impl Slots {
 impl Adjacency {
     pub fn new(vertex_count: usize, triangles: &[[u32; 3]]) -> Self {
         let n = vertex_count;
-        let edges = triangles.iter().flat_map(|t| (0..3).map(move |e| (t[e] as usize, t[(e + 1) % 3] as usize)));
-        let pairs =
-            edges.filter(move |&(a, b)| a != b && a < n && b < n).flat_map(|(a, b)| [(a, b as u32), (b, a as u32)]);
-        let mut adj = Adjacency::from_pairs(n, pairs);
+        let mut adj = Adjacency::from_pairs(n, TrianglePairs { n, triangles });
         (adj.par_start, adj.par) = parallelograms(n, triangles);
         adj
     }
@@ -259,25 +293,23 @@ impl Adjacency {
         let pairs = (0..n)
             .flat_map(move |c| self.neighbours(c).iter().map(move |&nb| (first(c), first(nb as usize) as u32)))
             .filter(|&(r, f)| f as usize != r);
-        Adjacency::from_pairs(n, pairs)
+        Adjacency::from_pairs(n, IterPairs(pairs))
     }
 
     /// The rows of `n` vertices from `(vertex, neighbour)` pairs (iterated twice): counting sort, then
     /// each row sorted and deduplicated in place, so that the result is independent of the pairs' order.
-    fn from_pairs(n: usize, pairs: impl Iterator<Item = (usize, u32)> + Clone) -> Adjacency {
+    fn from_pairs(n: usize, pairs: impl Pairs) -> Adjacency {
         let mut start = vec![0u32; n + 1];
-        for (v, _) in pairs.clone() {
-            start[v + 1] += 1;
-        }
+        pairs.each(|v, _| start[v + 1] += 1);
         for v in 0..n {
             start[v + 1] += start[v];
         }
         let mut fill = start.clone();
         let mut list = vec![0u32; start[n] as usize];
-        for (v, nb) in pairs {
+        pairs.each(|v, nb| {
             list[fill[v] as usize] = nb;
             fill[v] += 1;
-        }
+        });
         drop(fill);
         let mut out_start = vec![0u32; n + 1];
         let mut below = Vec::with_capacity(n);
