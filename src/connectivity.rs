@@ -447,7 +447,7 @@ pub fn code_triangles<B: BitIo>(
             let near = st.open.near(a, b, st.next);
             let near = near.as_slice();
             let third = st
-                .vertex(io, want.map(|w| w[(r + 2) % 3]), THIRD, &near, Some(a.max(b)))
+                .vertex(io, want.map(|w| w[(r + 2) % 3]), THIRD, near, Some(a.max(b)))
                 .map_err(|m| format!("triangle {t}: {m}"))?;
             let mut tri = [0u32; 3];
             tri[r] = a;
