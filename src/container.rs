@@ -11,6 +11,16 @@ pub const MAGIC: [u8; 8] = [0x89, b'H', b'Y', b'M', b'\r', b'\n', 0x1A, b'\n'];
 /// edges (`connectivity.rs`). 2 (not read): predictive frames weld twins, give twins their own
 /// context and have the smoothed-velocity predictor. 1: a development format.
 pub const VERSION: u16 = 3;
+/// The fewest bytes a triangle block of `triangle_count` triangles may have (see `parse_head`).
+pub fn min_triangle_block(triangle_count: usize) -> usize {
+    triangle_count.div_ceil(256).saturating_sub(8)
+}
+
+/// The fewest bytes a key frame's payload over `vertex_count` vertices may have (see `parse_frame`).
+pub fn min_key_payload(vertex_count: usize) -> usize {
+    vertex_count.saturating_sub(1024).div_ceil(256)
+}
+
 /// Last 4 bytes of every `.hym` file.
 pub const TRAILER_MAGIC: [u8; 4] = *b"HYMI";
 /// Limits on counts (checked before any allocation they size).
@@ -356,9 +366,9 @@ fn parse_head(bytes: &[u8]) -> Result<(Header, TriangleBlock, Cursor<'_>)> {
     let triangles_crc = c.u32("triangle block checksum")?;
     let triangles_offset = c.pos as u64;
     c.take(triangles_len as usize, "triangle block")?;
-    // A coded triangle takes at least four adaptive decisions, each at least 0.011 bits (its
-    // probability is at most 4065/4096): more than 1/256 byte. A key frame's vertex likewise.
-    if triangle_count as u64 > (triangles_len as u64 + 8) * 256 {
+    // At most 256 triangles per byte (plus slack): a bound on the work a forged header can ask
+    // for. The encoder pads a block that compresses below it with zero bytes (which decode alike).
+    if (triangles_len as usize) < min_triangle_block(triangle_count as usize) {
         return Err(Error::corrupt(
             triangles_offset,
             None,
@@ -384,7 +394,7 @@ fn parse_frame(c: &mut Cursor<'_>, f: usize, vertex_count: u32) -> Result<FrameE
     let crc = c.u32("frame checksum").map_err(|e| with_frame(e, f))?;
     let offset = c.pos as u64;
     c.take(len as usize, "frame payload").map_err(|e| with_frame(e, f))?;
-    if kind == FrameKind::Key && len * 256 + 1024 < vertex_count as u64 {
+    if kind == FrameKind::Key && (len as usize) < min_key_payload(vertex_count as usize) {
         return Err(Error::corrupt(
             at,
             Some(f),

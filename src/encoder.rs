@@ -380,7 +380,8 @@ impl Setup {
             frame_rate,
             start_frame,
         };
-        Ok(Setup { lattice, adj, tri_bytes: tri_enc.finish(), header, t })
+        let tri_bytes = tri_enc.finish_at_least(crate::container::min_triangle_block(triangles.len()));
+        Ok(Setup { lattice, adj, tri_bytes, header, t })
     }
 
     fn snap(&self, f: usize, frame: &[[f32; 3]]) -> Result<Vec<[i32; 3]>> {
@@ -620,7 +621,7 @@ impl IntervalCoder {
                         let rec = code_intra(&mut enc, ctx.adj, orig.len(), step, Some(e), &mut models)
                             .expect("encoder input in range");
                         let twins = code_twins(&mut enc, &rec, Some(orig));
-                        (enc.finish(), rec, models, twins)
+                        (enc.finish_at_least(crate::container::min_key_payload(orig.len())), rec, models, twins)
                     })
                     .min_by_key(|c| c.0.len())
                     .expect("at least one predictor");

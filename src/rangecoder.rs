@@ -159,6 +159,17 @@ impl RangeEncoder {
         }
     }
 
+    /// Ends the stream and returns its bytes, at least `min_len` of them: zero bytes are appended
+    /// where it is shorter, which decodes the same (a decoder reads past the end as zeros). The
+    /// container's plausibility rules need it for streams that compress to almost nothing.
+    pub fn finish_at_least(self, min_len: usize) -> Vec<u8> {
+        let mut out = self.finish();
+        if out.len() < min_len {
+            out.resize(min_len, 0);
+        }
+        out
+    }
+
     /// Ends the stream and returns its bytes.
     pub fn finish(mut self) -> Vec<u8> {
         // Any value in [low, low + range) decodes the same; take the one whose low 24 bits are zero
@@ -338,6 +349,26 @@ mod tests {
         let half = Prob::default();
         assert_eq!(half.cost(false), 256);
         assert_eq!(half.cost(true), 256);
+    }
+
+    #[test]
+    fn zero_padding_decodes_the_same() {
+        let bits: Vec<bool> = (0..3000).map(|i| i % 7 == 0 || i % 11 == 0).collect();
+        let code = |min_len: usize| {
+            let mut p = Prob::default();
+            let mut enc = RangeEncoder::new();
+            for &b in &bits {
+                enc.bit(&mut p, b);
+            }
+            enc.finish_at_least(min_len)
+        };
+        let plain = code(0);
+        let padded = code(plain.len() + 100);
+        assert_eq!(padded.len(), plain.len() + 100);
+        assert_eq!(&padded[..plain.len()], &plain[..]);
+        let mut p = Prob::default();
+        let mut dec = RangeDecoder::new(&padded);
+        assert!(bits.iter().all(|&b| dec.bit(&mut p) == b));
     }
 
     #[test]
