@@ -189,43 +189,44 @@ fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>)
             fill[x as usize] += 1;
         }
     }
-    // Candidates (v, [a, b, c]), then grouped by v with a counting sort.
-    let mut cand: Vec<(u32, [u32; 3])> = Vec::new();
-    for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
-        for e in 0..3 {
-            let (v, a, b) = (t[e], t[(e + 1) % 3].min(t[(e + 2) % 3]), t[(e + 1) % 3].max(t[(e + 2) % 3]));
-            if b >= v {
-                continue;
-            }
-            // The other triangles with the edge {a, b}: among a's (or b's, if fewer) triangles.
-            let pick = |x: u32| &tl[ts[x as usize] as usize..ts[x as usize + 1] as usize];
-            let (ra, rb) = (pick(a), pick(b));
-            let row = if ra.len() <= rb.len() { ra } else { rb };
-            for &u in row {
-                let o = triangles[u as usize];
-                if u as usize == i || !o.contains(&a) || !o.contains(&b) {
+    // Each parallelogram (v, [a, b, c]) of triangle i's corner v, via the other triangles of edge ab.
+    let each = |f: &mut dyn FnMut(u32, [u32; 3])| {
+        for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
+            for e in 0..3 {
+                let (v, a, b) = (t[e], t[(e + 1) % 3].min(t[(e + 2) % 3]), t[(e + 1) % 3].max(t[(e + 2) % 3]));
+                if b >= v {
                     continue;
                 }
-                let c = o[0] ^ o[1] ^ o[2] ^ a ^ b;
-                if c < v {
-                    cand.push((v, [a, b, c]));
+                // The other triangles with the edge {a, b}: among a's (or b's, if fewer) triangles.
+                let pick = |x: u32| &tl[ts[x as usize] as usize..ts[x as usize + 1] as usize];
+                let (ra, rb) = (pick(a), pick(b));
+                let row = if ra.len() <= rb.len() { ra } else { rb };
+                for &u in row {
+                    let o = triangles[u as usize];
+                    if u as usize == i || !o.contains(&a) || !o.contains(&b) {
+                        continue;
+                    }
+                    let c = o[0] ^ o[1] ^ o[2] ^ a ^ b;
+                    if c < v {
+                        f(v, [a, b, c]);
+                    }
                 }
             }
         }
-    }
+    };
+    // Counted, then placed by vertex (a counting sort in two passes, no list of pairs).
     let mut start = vec![0u32; n + 1];
-    for &(v, _) in &cand {
-        start[v as usize + 1] += 1;
-    }
+    each(&mut |v, _| start[v as usize + 1] += 1);
     for v in 0..n {
         start[v + 1] += start[v];
     }
     let mut fill = start.clone();
-    let mut grouped = vec![[0u32; 3]; cand.len()];
-    for &(v, p) in &cand {
+    let mut grouped = vec![[0u32; 3]; start[n] as usize];
+    each(&mut |v, p| {
         grouped[fill[v as usize] as usize] = p;
         fill[v as usize] += 1;
-    }
+    });
+    drop(fill);
     let mut par = Vec::with_capacity(grouped.len());
     let mut out_start = vec![0u32; n + 1];
     for v in 0..n {

@@ -30,6 +30,14 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static A: Counting = Counting;
 
+/// The heap counters are global: the tests of this file take turns, so that one test's allocations
+/// never count in another's peak.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn opts(mode: Mode, kfi: u32, limit: f64) -> EncodeOptions {
     let mut o = EncodeOptions::new(Threshold::Absolute(0.002));
     o.device = Device::Cpu;
@@ -41,6 +49,7 @@ fn opts(mode: Mode, kfi: u32, limit: f64) -> EncodeOptions {
 
 #[test]
 fn stream_equals_batch() {
+    let _turn = serial();
     let (r, s) = tube_shape(3000);
     let tris = tube_triangles(r, s);
     let frames: Vec<Vec<[f32; 3]>> = (0..25).map(|f| tube_frame(r, s, f as f32 / 24.0)).collect();
@@ -60,6 +69,7 @@ fn stream_equals_batch() {
 
 #[test]
 fn stream_rejects_bad_frames() {
+    let _turn = serial();
     let (r, s) = tube_shape(200);
     let tris = tube_triangles(r, s);
     let f0 = tube_frame(r, s, 0.0);
@@ -102,6 +112,7 @@ fn stream_to_file(frames: usize, dir: &std::path::Path) -> (usize, Vec<u8>) {
 /// grow with the sequence's length and stays within a few key-frame intervals.
 #[test]
 fn streaming_memory_is_bounded() {
+    let _turn = serial();
     let dir = tempfile::tempdir().unwrap();
     let (r, s) = tube_shape(20_000);
     let v = r * s;
@@ -140,8 +151,9 @@ fn streaming_memory_is_bounded() {
         peak as f64 / frame_bytes as f64
     );
     // What the decoder holds is per vertex, not per frame of the sequence: the triangles and two
-    // adjacencies (the mesh's and, with twins, the welded one), the last two frames, the predictive
-    // coder's buffers (excess, velocities, the spare frame) and the frame it returns: about 17 frames'
-    // worth of 12-byte vertices here.
+    // adjacencies (the mesh's, with its fixed-size neighbour slots and key-frame parallelograms, and,
+    // with twins, the welded one), the last two frames, the predictive coder's buffers (per-vertex
+    // motion, velocities, the spare frame) and the frame it returns; while the stream opens, the
+    // triangle decoder's open edges: about 23 frames' worth of 12-byte vertices here.
     assert!(peak < 24 * frame_bytes, "decoder peak {peak} bytes");
 }
