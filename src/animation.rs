@@ -126,10 +126,36 @@ pub struct Adjacency {
     par: Vec<[u32; 3]>,
 }
 
-/// `(vertex, neighbour)` pairs that can be visited more than once (the adjacency builder counts, then
-/// fills).
-trait Pairs {
-    fn each(&self, f: impl FnMut(usize, u32));
+/// `(row, item)` pairs that can be visited more than once: [`csr`] counts, then fills.
+trait Pairs<T> {
+    fn each(&self, f: impl FnMut(usize, T));
+}
+
+/// Compressed rows of `n` rows from `(row, item)` pairs by a counting sort: `(start, items)` with
+/// row `r` at `items[start[r]..start[r + 1]]`, in the order the pairs come.
+fn csr<T: Copy + Default>(n: usize, pairs: &impl Pairs<T>) -> (Vec<u32>, Vec<T>) {
+    let mut start = vec![0u32; n + 1];
+    pairs.each(|r, _| start[r + 1] += 1);
+    for r in 0..n {
+        start[r + 1] += start[r];
+    }
+    let mut fill = start.clone();
+    let mut items = vec![T::default(); start[n] as usize];
+    pairs.each(|r, x| {
+        items[fill[r] as usize] = x;
+        fill[r] += 1;
+    });
+    (start, items)
+}
+
+/// The pairs a closure visits (for one-off uses, where a call through `dyn` costs nothing that
+/// matters).
+struct FnPairs<F>(F);
+
+impl<T, F: Fn(&mut dyn FnMut(usize, T))> Pairs<T> for FnPairs<F> {
+    fn each(&self, mut f: impl FnMut(usize, T)) {
+        (self.0)(&mut f)
+    }
 }
 
 /// Both directions of every edge of every triangle, except loops and out-of-range indices.
@@ -138,7 +164,7 @@ struct TrianglePairs<'a> {
     triangles: &'a [[u32; 3]],
 }
 
-impl Pairs for TrianglePairs<'_> {
+impl Pairs<u32> for TrianglePairs<'_> {
     fn each(&self, mut f: impl FnMut(usize, u32)) {
         for t in self.triangles {
             for e in 0..3 {
@@ -155,7 +181,7 @@ impl Pairs for TrianglePairs<'_> {
 /// The pairs of a clonable iterator.
 struct IterPairs<I>(I);
 
-impl<I: Iterator<Item = (usize, u32)> + Clone> Pairs for IterPairs<I> {
+impl<I: Iterator<Item = (usize, u32)> + Clone> Pairs<u32> for IterPairs<I> {
     fn each(&self, mut f: impl FnMut(usize, u32)) {
         for (v, nb) in self.0.clone() {
             f(v, nb);
@@ -167,30 +193,24 @@ impl<I: Iterator<Item = (usize, u32)> + Clone> Pairs for IterPairs<I> {
 pub const MAX_PARALLELOGRAMS: usize = 8;
 
 /// Per vertex, its parallelograms (see [`Adjacency::parallelograms`]) in compressed rows, found
-/// through each vertex's triangles (counting sorts, no hashing): the result depends only on the
-/// triangle list.
+/// through each vertex's triangles (counting sorts, [`csr`], no hashing): the result depends only on
+/// the triangle list.
 fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>) {
     let proper = |t: &[u32; 3]| t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| (x as usize) < n);
     // Triangles by vertex.
-    let mut ts = vec![0u32; n + 1];
-    for t in triangles.iter().filter(|t| proper(t)) {
-        for &x in t {
-            ts[x as usize + 1] += 1;
-        }
-    }
-    for v in 0..n {
-        ts[v + 1] += ts[v];
-    }
-    let mut fill = ts.clone();
-    let mut tl = vec![0u32; ts[n] as usize];
-    for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
-        for &x in t {
-            tl[fill[x as usize] as usize] = i as u32;
-            fill[x as usize] += 1;
-        }
-    }
-    // Each parallelogram (v, [a, b, c]) of triangle i's corner v, via the other triangles of edge ab.
-    let each = |f: &mut dyn FnMut(u32, [u32; 3])| {
+    let (ts, tl) = csr(
+        n,
+        &FnPairs(|f: &mut dyn FnMut(usize, u32)| {
+            for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
+                for &x in t {
+                    f(x as usize, i as u32);
+                }
+            }
+        }),
+    );
+    // Each parallelogram (v, [a, b, c]) of triangle i's corner v, via the other triangles of edge ab,
+    // placed by vertex.
+    let each = |f: &mut dyn FnMut(usize, [u32; 3])| {
         for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
             for e in 0..3 {
                 let (v, a, b) = (t[e], t[(e + 1) % 3].min(t[(e + 2) % 3]), t[(e + 1) % 3].max(t[(e + 2) % 3]));
@@ -208,25 +228,13 @@ fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>)
                     }
                     let c = o[0] ^ o[1] ^ o[2] ^ a ^ b;
                     if c < v {
-                        f(v, [a, b, c]);
+                        f(v as usize, [a, b, c]);
                     }
                 }
             }
         }
     };
-    // Counted, then placed by vertex (a counting sort in two passes, no list of pairs).
-    let mut start = vec![0u32; n + 1];
-    each(&mut |v, _| start[v as usize + 1] += 1);
-    for v in 0..n {
-        start[v + 1] += start[v];
-    }
-    let mut fill = start.clone();
-    let mut grouped = vec![[0u32; 3]; start[n] as usize];
-    each(&mut |v, p| {
-        grouped[fill[v as usize] as usize] = p;
-        fill[v as usize] += 1;
-    });
-    drop(fill);
+    let (start, mut grouped) = csr(n, &FnPairs(each));
     let mut par = Vec::with_capacity(grouped.len());
     let mut out_start = vec![0u32; n + 1];
     for v in 0..n {
@@ -299,19 +307,8 @@ impl Adjacency {
 
     /// The rows of `n` vertices from `(vertex, neighbour)` pairs (iterated twice): counting sort, then
     /// each row sorted and deduplicated in place, so that the result is independent of the pairs' order.
-    fn from_pairs(n: usize, pairs: impl Pairs) -> Adjacency {
-        let mut start = vec![0u32; n + 1];
-        pairs.each(|v, _| start[v + 1] += 1);
-        for v in 0..n {
-            start[v + 1] += start[v];
-        }
-        let mut fill = start.clone();
-        let mut list = vec![0u32; start[n] as usize];
-        pairs.each(|v, nb| {
-            list[fill[v] as usize] = nb;
-            fill[v] += 1;
-        });
-        drop(fill);
+    fn from_pairs(n: usize, pairs: impl Pairs<u32>) -> Adjacency {
+        let (start, mut list) = csr(n, &pairs);
         let mut out_start = vec![0u32; n + 1];
         let mut below = Vec::with_capacity(n);
         let mut w = 0usize;

@@ -75,8 +75,8 @@ struct Ranks {
 impl Ranks {
     /// Appends a live slot (its index is the old length).
     fn push(&mut self) {
-        let i = self.tree.len() + 1; // 1-based
-                                     // The new node covers (i - lowbit(i), i]: the slot itself plus the nodes it spans.
+        // 1-based index i; the new node covers (i - lowbit(i), i]: the slot itself plus the nodes it spans.
+        let i = self.tree.len() + 1;
         let low = i & i.wrapping_neg();
         let mut sum = 1u32;
         let mut j = i - 1;
@@ -178,11 +178,6 @@ impl Open {
             }
         }
         None
-    }
-
-    /// Open edges newer than `slot`.
-    fn newer(&self, slot: usize) -> u32 {
-        self.count - 1 - self.ranks.rank(slot)
     }
 
     /// Third-vertex candidates for edge `(a, b)`: the other ends of the open edges at `a` or `b`
@@ -357,15 +352,16 @@ impl State {
         Ok(Some(i))
     }
 
-    /// Encoder: the cheapest way to name one of `w`'s edges that closes an open edge.
-    fn choose_edge(&mut self, w: [u32; 3]) -> Option<EdgeChoice> {
+    /// Encoder: the cheapest way to name one of `w`'s edges that closes an open edge, given the
+    /// cursor's rank.
+    fn choose_edge(&mut self, w: [u32; 3], cursor_rank: Option<i64>) -> Option<EdgeChoice> {
         let mut best: Option<EdgeChoice> = None;
         let mut best_key = (u32::MAX, true, usize::MAX);
-        let cursor_rank = self.cursor.map(|c| self.open.ranks.rank(c) as i64);
         for rotation in 0..3 {
             let Some(slot) = self.open.find([w[rotation], w[(rotation + 1) % 3]]) else { continue };
-            let newer = self.open.newer(slot) as i64;
-            let from_cursor = cursor_rank.map(|c| self.open.ranks.rank(slot) as i64 - c);
+            let rank = self.open.ranks.rank(slot) as i64;
+            let newer = self.open.count as i64 - 1 - rank;
+            let from_cursor = cursor_rank.map(|c| rank - c);
             for (fc, value) in [(false, Some(newer)), (true, from_cursor)] {
                 let Some(value) = value else { continue };
                 let key = ((64 - value.unsigned_abs().leading_zeros()) + fc as u32, fc, rotation);
@@ -410,15 +406,19 @@ pub fn code_triangles<B: BitIo>(
     let mut out = Vec::with_capacity(count.min(1 << 20));
     for t in 0..count {
         let want = tris.map(|ts| ts[t]);
-        let choice = want.and_then(|w| st.choose_edge(w));
+        let cursor_rank = st.cursor.map(|c| st.open.ranks.rank(c) as i64);
+        let choice = want.and_then(|w| st.choose_edge(w, cursor_rank));
         let hctx = st.last_hit as usize;
         let is_hit = io.bit(&mut st.m.edge_hit[hctx], choice.is_some());
         let mut hit_slot = None;
         let tri = if is_hit {
             let EdgeChoice { rotation: wr, from_cursor: wfc, value: wval } = choice.unwrap_or_default();
-            let fc = st.cursor.is_some() && io.bit(&mut st.m.from_cursor[st.last_from_cursor as usize], wfc);
-            let (rank, far) = if fc {
-                let c = st.cursor.map_or(0, |c| st.open.ranks.rank(c) as i64);
+            let from_cursor = match cursor_rank {
+                Some(c) if io.bit(&mut st.m.from_cursor[st.last_from_cursor as usize], wfc) => Some(c),
+                _ => None,
+            };
+            let fc = from_cursor.is_some();
+            let (rank, far) = if let Some(c) = from_cursor {
                 let d = st.m.offset.code(io, wval as i32) as i64;
                 (c + d, true)
             } else {

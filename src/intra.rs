@@ -6,9 +6,8 @@
 //! (a triangle `(v, a, b)` across whose edge `ab` lies a triangle `(a, b, c)`, all three decoded
 //! before `v`), or by the mean of the two; where a prediction has no terms, by the neighbour mean,
 //! else by vertex `v - 1`. The quantized residual is coded per axis, with contexts by which
-//! prediction was used. A vertex at
-//! exactly the position of an earlier one (a copy split by a normal or UV seam) is coded as a copy:
-//! one flag and the distance back to the latest such vertex.
+//! prediction was used. A vertex at exactly the position of an earlier one (a copy split by a normal
+//! or UV seam) is coded as a copy: one flag and the distance back to the latest such vertex.
 
 use crate::animation::Adjacency;
 use crate::intcoder::IntModel;

@@ -9,8 +9,7 @@
 //! welded: a vertex on a seam sees the neighbours of all its copies. The residual is quantized per
 //! axis at the intra step, choosing among the lattice points toward the prediction that meet the
 //! bound the one that costs the fewest bits (the guarantee is a ball, not a cube), and coded with
-//! adaptive models whose
-//! context is the size of the neighbours' residuals (twins have their own).
+//! adaptive models whose context is the size of the neighbours' residuals (twins have their own).
 
 use crate::animation::Adjacency;
 use crate::field::{code_field, FieldModels};
@@ -131,8 +130,7 @@ pub fn mean(sum: i64, n: i64) -> i64 {
 
 /// Encoder: the residual of vertex `v` from prediction `pred`: the nearest lattice point, then the
 /// one toward the prediction that still meets the bound and costs the fewest bits in the residual
-/// models as they stand. Out of line, to keep the
-/// decoder's loop small.
+/// models as they stand. Out of line, to keep the decoder's loop small.
 #[inline(never)]
 fn choose_residual(e: &PredictEnc<'_>, v: usize, pred: [i32; 3], step: i32, models: &[IntModel; 3]) -> [i32; 3] {
     let s = step as i64;
@@ -312,6 +310,9 @@ impl Frame<'_, '_> {
                 if VEL == 2 {
                     sv = self.vel[v].map(|x| x as i64);
                 }
+                // The same two gathers over the fixed-size slots and over the row: kept apart,
+                // because over the fixed arrays the compiler unrolls them (one loop over either as
+                // a slice measured 1.5 % slower).
                 let (len, below);
                 if sl.fits {
                     (len, below) = (sl.len as usize, sl.below as usize);
@@ -377,8 +378,8 @@ impl Frame<'_, '_> {
                 pred[a] = (p[a] as i64 + base[a] as i64 + c).clamp(-(1 << 29), 1 << 29) as i32;
             }
             let ctx = if twin < v { TWIN_CTX } else { ctx_of(acc[3], cnt) };
-            // Encoder: nearest lattice point, then the cheapest (in bits) one toward the prediction that still
-            // meets the bound.
+            // Encoder: nearest lattice point, then the cheapest (in bits) one toward the prediction
+            // that still meets the bound.
             let want: [i32; 3] = match self.enc {
                 Some(e) => choose_residual(e, v, pred, self.step, &self.resid[ctx]),
                 None => [0; 3],
