@@ -38,8 +38,14 @@ impl Default for IntModel {
 impl IntModel {
     /// Codes an unsigned magnitude `m >= 1` (class, then mantissa).
     fn magnitude<B: BitIo>(&mut self, io: &mut B, m: u32) -> u32 {
+        self.magnitude_at(io, m, 0)
+    }
+
+    /// [`IntModel::magnitude`] with the class decisions below `first` already coded (as "more").
+    #[inline(always)]
+    fn magnitude_at<B: BitIo>(&mut self, io: &mut B, m: u32, first: u32) -> u32 {
         let c_enc = 31 - m.max(1).leading_zeros();
-        let mut c = 0u32;
+        let mut c = first;
         while c < MAX_CLASS {
             let more = io.bit(&mut self.class[c as usize], c < c_enc);
             if !more {
@@ -65,6 +71,11 @@ impl IntModel {
         v
     }
 
+    #[inline(never)]
+    fn magnitude_from_2<B: BitIo>(&mut self, io: &mut B, m: u32) -> u32 {
+        self.magnitude_at(io, m, 2)
+    }
+
     /// Codes a signed value in `[-(2^31 - 1), 2^31 - 1]`.
     #[inline(always)]
     pub fn code<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
@@ -79,8 +90,16 @@ impl IntModel {
     #[inline(never)]
     fn nonzero<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
         let neg = io.bit(&mut self.sign, value < 0);
-        let m = self.magnitude(io, value.unsigned_abs()) as i64;
-        (if neg { -m } else { m }) as i32
+        let m = value.unsigned_abs();
+        // The magnitude's first two classes spelled out (most values are 1 to 3), then `magnitude`.
+        let mag = if !io.bit(&mut self.class[0], m >= 2) {
+            1
+        } else if !io.bit(&mut self.class[1], m >= 4) {
+            2 | io.bit(&mut self.mant_hi[1], m & 1 == 1) as u32
+        } else {
+            self.magnitude_from_2(io, m)
+        } as i64;
+        (if neg { -mag } else { mag }) as i32
     }
 
     /// Encoder: the cost in 1/256 bits of coding `value` with the model as it is now (no update).
