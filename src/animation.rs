@@ -197,56 +197,56 @@ pub const MAX_PARALLELOGRAMS: usize = 8;
 /// the triangle list.
 fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>) {
     let proper = |t: &[u32; 3]| t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| (x as usize) < n);
-    // Triangles by vertex.
+    // Triangles by vertex, and by their largest corner (the only corner whose parallelograms can
+    // have both other corners below it).
+    let each_proper = |f: &mut dyn FnMut(usize, &[u32; 3], u32)| {
+        for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
+            f(i, t, i as u32);
+        }
+    };
     let (ts, tl) = csr(
         n,
         &FnPairs(|f: &mut dyn FnMut(usize, u32)| {
-            for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
+            each_proper(&mut |_, t, i| {
                 for &x in t {
-                    f(x as usize, i as u32);
+                    f(x as usize, i);
                 }
-            }
+            })
         }),
     );
-    // Each parallelogram (v, [a, b, c]) of triangle i's corner v, via the other triangles of edge ab,
-    // placed by vertex.
-    let each = |f: &mut dyn FnMut(usize, [u32; 3])| {
-        for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
-            for e in 0..3 {
-                let (v, a, b) = (t[e], t[(e + 1) % 3].min(t[(e + 2) % 3]), t[(e + 1) % 3].max(t[(e + 2) % 3]));
-                if b >= v {
+    let (ms, ml) = csr(
+        n,
+        &FnPairs(|f: &mut dyn FnMut(usize, u32)| each_proper(&mut |_, t, i| f(t[0].max(t[1]).max(t[2]) as usize, i))),
+    );
+    let pick = |x: u32| &tl[ts[x as usize] as usize..ts[x as usize + 1] as usize];
+    let mut par = Vec::with_capacity(triangles.len());
+    let mut out_start = vec![0u32; n + 1];
+    let mut row: Vec<[u32; 3]> = Vec::new();
+    for v in 0..n {
+        // Each parallelogram (v, [a, b, c]) of a triangle (v, a, b), v its largest corner, via the
+        // other triangles of edge ab, with c below v.
+        row.clear();
+        for &i in &ml[ms[v] as usize..ms[v + 1] as usize] {
+            let t = triangles[i as usize];
+            let e = t.iter().position(|&x| x as usize == v).unwrap_or(0);
+            let (x, y) = (t[(e + 1) % 3], t[(e + 2) % 3]);
+            let (a, b) = (x.min(y), x.max(y));
+            // The other triangles with the edge {a, b}: among a's (or b's, if fewer) triangles.
+            let (ra, rb) = (pick(a), pick(b));
+            for &u in if ra.len() <= rb.len() { ra } else { rb } {
+                let o = triangles[u as usize];
+                if u == i || !o.contains(&a) || !o.contains(&b) {
                     continue;
                 }
-                // The other triangles with the edge {a, b}: among a's (or b's, if fewer) triangles.
-                let pick = |x: u32| &tl[ts[x as usize] as usize..ts[x as usize + 1] as usize];
-                let (ra, rb) = (pick(a), pick(b));
-                let row = if ra.len() <= rb.len() { ra } else { rb };
-                for &u in row {
-                    let o = triangles[u as usize];
-                    if u as usize == i || !o.contains(&a) || !o.contains(&b) {
-                        continue;
-                    }
-                    let c = o[0] ^ o[1] ^ o[2] ^ a ^ b;
-                    if c < v {
-                        f(v as usize, [a, b, c]);
-                    }
+                let c = o[0] ^ o[1] ^ o[2] ^ a ^ b;
+                if (c as usize) < v {
+                    row.push([a, b, c]);
                 }
             }
         }
-    };
-    let (start, mut grouped) = csr(n, &FnPairs(each));
-    let mut par = Vec::with_capacity(grouped.len());
-    let mut out_start = vec![0u32; n + 1];
-    for v in 0..n {
-        let row = &mut grouped[start[v] as usize..start[v + 1] as usize];
         row.sort_unstable();
-        let mut k = 0;
-        for i in 0..row.len() {
-            if k < MAX_PARALLELOGRAMS && (i == 0 || row[i] != row[i - 1]) {
-                par.push(row[i]);
-                k += 1;
-            }
-        }
+        row.dedup();
+        par.extend_from_slice(&row[..row.len().min(MAX_PARALLELOGRAMS)]);
         out_start[v + 1] = par.len() as u32;
     }
     (out_start, par)
