@@ -79,6 +79,10 @@ pub struct Row {
     pub decode_s: f64,
     pub encode_vfps: f64,
     pub decode_vfps: f64,
+    /// hymesh only: decoding the frames once the stream is open (header, triangle list and
+    /// adjacency decoded), seconds and vertex-frames per second: the rate of playback.
+    pub decode_frames_s: Option<f64>,
+    pub decode_frames_vfps: Option<f64>,
     /// Measured error above the bound, or a decode that did not give the original mesh back.
     pub violation: bool,
     pub note: String,
@@ -228,6 +232,8 @@ struct Measure {
     bytes: usize,
     encode_s: f64,
     decode_s: f64,
+    /// hymesh only: the frames alone, once the stream is open.
+    decode_frames_s: Option<f64>,
     decoded: Animation,
     note: String,
     violation: bool,
@@ -260,6 +266,8 @@ fn make_row(seq: &str, system: &str, is_hymesh: bool, anim: &Animation, pct: f64
         decode_s: m.decode_s,
         encode_vfps: vf / m.encode_s,
         decode_vfps: vf / m.decode_s,
+        decode_frames_s: m.decode_frames_s,
+        decode_frames_vfps: m.decode_frames_s.map(|x| vf / x),
         violation: exceeds || m.violation,
         note,
         delta_frames: None,
@@ -268,7 +276,7 @@ fn make_row(seq: &str, system: &str, is_hymesh: bool, anim: &Animation, pct: f64
 }
 
 /// Decodes are timed as the best of this many runs (decoding is short, so one run is noisy).
-pub const DECODE_RUNS: usize = 3;
+pub const DECODE_RUNS: usize = 5;
 
 /// Runs `f` `runs` times; returns its last result and the shortest time.
 fn best_of<T>(runs: usize, mut f: impl FnMut() -> Result<T, String>) -> Result<(T, f64), String> {
@@ -290,15 +298,22 @@ fn run_hymesh(anim: &Animation, pct: f64, mode: Mode, device: Device) -> Result<
     let t0 = Instant::now();
     let enc = Encoder::new(opts).encode(anim).map_err(|e| e.to_string())?;
     let encode_s = t0.elapsed().as_secs_f64();
+    // Timed whole (opening the stream, then every frame) and the frames alone, the best of each.
+    let mut frames_s = f64::INFINITY;
     let (decoded, decode_s) = best_of(DECODE_RUNS, || {
-        Decoder::new(enc.bytes.clone()).and_then(|mut d| d.decode_all()).map_err(|e| e.to_string())
+        let mut d = Decoder::new(enc.bytes.clone()).map_err(|e| e.to_string())?;
+        let t = Instant::now();
+        let a = d.decode_all().map_err(|e| e.to_string())?;
+        frames_s = frames_s.min(t.elapsed().as_secs_f64());
+        Ok(a)
     })?;
     let mut note = format!("device {}", enc.stats.device);
     let violation = decoded.triangles != anim.triangles;
     if violation {
         note.push_str("; decoded triangle list differs");
     }
-    Ok((Measure { bytes: enc.bytes.len(), encode_s, decode_s, decoded, note, violation }, enc))
+    let decode_frames_s = Some(frames_s);
+    Ok((Measure { bytes: enc.bytes.len(), encode_s, decode_s, decode_frames_s, decoded, note, violation }, enc))
 }
 
 fn run_grid(anim: &Animation, grid: &Grid, codec: GridCodec) -> Result<Measure, String> {
@@ -309,7 +324,7 @@ fn run_grid(anim: &Animation, grid: &Grid, codec: GridCodec) -> Result<Measure, 
     let violation = !same_triangles(&anim.triangles, &dec.triangles);
     let note = if violation { "decoded triangle list differs".into() } else { String::new() };
     let decoded = Animation { triangles: dec.triangles, frames: dec.frames, frame_rate: None, start_frame: None };
-    Ok(Measure { bytes: bytes.len(), encode_s, decode_s, decoded, note, violation })
+    Ok(Measure { bytes: bytes.len(), encode_s, decode_s, decode_frames_s: None, decoded, note, violation })
 }
 
 fn write_raw(path: &Path, anim: &Animation) -> std::io::Result<()> {
@@ -435,11 +450,12 @@ fn run_draco(
         bytes: every,
         encode_s: enc_s,
         decode_s: dec_s,
+        decode_frames_s: None,
         decoded: decoded.clone(),
         note: note.clone(),
         violation,
     };
-    let b = Measure { bytes: once, encode_s: enc_s, decode_s: dec_s, decoded, note, violation };
+    let b = Measure { bytes: once, encode_s: enc_s, decode_s: dec_s, decode_frames_s: None, decoded, note, violation };
     Ok((a, b, out.dracopy))
 }
 

@@ -178,7 +178,9 @@ pub fn markdown(res: &Results) -> String {
                 if let Some(fd) = peers.iter().max_by(|a, b| a.decode_vfps.total_cmp(&b.decode_vfps)) {
                     let _ = writeln!(
                         s,
-                        "    against {} {} M/s ({:.1}x); the memory-bandwidth bound is {} M/s (hymesh at {:.1} %).",
+                        "    ({} M/s for the frames once the stream is open) against {} {} M/s ({:.1}x); the \
+                         memory-bandwidth bound is {} M/s (hymesh at {:.1} %).",
+                        h.decode_frames_vfps.map_or("-".into(), mvfs),
                         fd.system,
                         mvfs(fd.decode_vfps),
                         fd.decode_vfps / h.decode_vfps,
@@ -270,8 +272,9 @@ pub fn markdown(res: &Results) -> String {
         s,
         "- Throughput is vertex-frames per second over the whole sequence. Encoding is one timed run: hymesh \
            uses all cores, the grid peers and Draco one core. Decoding is on one core for every system, the best \
-           of {} timed runs for hymesh (opening the stream, triangle list included, and every frame) and the grid \
-           peers, one run for Draco (DracoPy's encode / decode calls from Python). Decode throughput is also given \
+           of {} timed runs for hymesh (opening the stream, triangle list included, and every frame; the speed of \
+           the frames alone, once the stream is open, is given beside it in the summary above: the rate of \
+           playback) and the grid peers, one run for Draco (DracoPy's encode / decode calls from Python). Decode throughput is also given \
            against the memory-bandwidth bound of writing 12 bytes per vertex: this run measured memcpy at {:.2} GB/s \
            (best of 8 copies of 256 MiB), a bound of {} M vertex-frames/s.\n",
         crate::DECODE_RUNS,
