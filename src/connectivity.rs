@@ -406,15 +406,20 @@ pub fn code_triangles<B: BitIo>(
     let mut out = Vec::with_capacity(count.min(1 << 20));
     for t in 0..count {
         let want = tris.map(|ts| ts[t]);
-        let cursor_rank = st.cursor.map(|c| st.open.ranks.rank(c) as i64);
+        // The cursor's rank: the encoder needs it to choose, the decoder only when an edge is named
+        // from the cursor (a Fenwick query saved on every other triangle).
+        let rank_of = |st: &State, c: usize| st.open.ranks.rank(c) as i64;
+        let cursor_rank = if want.is_some() { st.cursor.map(|c| rank_of(&st, c)) } else { None };
         let choice = want.and_then(|w| st.choose_edge(w, cursor_rank));
         let hctx = st.last_hit as usize;
         let is_hit = io.bit(&mut st.m.edge_hit[hctx], choice.is_some());
         let mut hit_slot = None;
         let tri = if is_hit {
             let EdgeChoice { rotation: wr, from_cursor: wfc, value: wval } = choice.unwrap_or_default();
-            let from_cursor = match cursor_rank {
-                Some(c) if io.bit(&mut st.m.from_cursor[st.last_from_cursor as usize], wfc) => Some(c),
+            let from_cursor = match st.cursor {
+                Some(c) if io.bit(&mut st.m.from_cursor[st.last_from_cursor as usize], wfc) => {
+                    Some(cursor_rank.unwrap_or_else(|| rank_of(&st, c)))
+                }
                 _ => None,
             };
             let fc = from_cursor.is_some();
