@@ -394,7 +394,9 @@ impl Frame<'_, '_> {
                     return Err(format!("vertex {v}: position out of range"));
                 }
                 q[a] = x as i32;
-                d[a] = q[a] - p[a] - base[a];
+                // Two's complement, 32 bits (part of the format): only a stream no encoder writes
+                // (a vertex across the whole range and back, plus the field) can leave that range.
+                d[a] = q[a].wrapping_sub(p[a]).wrapping_sub(base[a]);
                 rabs += r.unsigned_abs() as u64;
             }
             d[3] = rabs.min(1 << 20) as i32;
