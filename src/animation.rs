@@ -199,15 +199,15 @@ fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>)
     let proper = |t: &[u32; 3]| t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| (x as usize) < n);
     // Triangles by vertex, and by their largest corner (the only corner whose parallelograms can
     // have both other corners below it).
-    let each_proper = |f: &mut dyn FnMut(usize, &[u32; 3], u32)| {
+    let each_proper = |f: &mut dyn FnMut(&[u32; 3], u32)| {
         for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
-            f(i, t, i as u32);
+            f(t, i as u32);
         }
     };
     let (ts, tl) = csr(
         n,
         &FnPairs(|f: &mut dyn FnMut(usize, u32)| {
-            each_proper(&mut |_, t, i| {
+            each_proper(&mut |t, i| {
                 for &x in t {
                     f(x as usize, i);
                 }
@@ -216,7 +216,7 @@ fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>)
     );
     let (ms, ml) = csr(
         n,
-        &FnPairs(|f: &mut dyn FnMut(usize, u32)| each_proper(&mut |_, t, i| f(t[0].max(t[1]).max(t[2]) as usize, i))),
+        &FnPairs(|f: &mut dyn FnMut(usize, u32)| each_proper(&mut |t, i| f(t[0].max(t[1]).max(t[2]) as usize, i))),
     );
     let pick = |x: u32| &tl[ts[x as usize] as usize..ts[x as usize + 1] as usize];
     let mut par = Vec::with_capacity(triangles.len());

@@ -36,16 +36,24 @@ impl Default for IntModel {
 }
 
 impl IntModel {
-    /// Codes an unsigned magnitude `m >= 1` (class, then mantissa).
+    /// Codes an unsigned magnitude `m >= 1` (class, then mantissa). The first two classes are
+    /// spelled out (most values are 1 to 3), the rest is out of line.
+    #[inline(always)]
     fn magnitude<B: BitIo>(&mut self, io: &mut B, m: u32) -> u32 {
-        self.magnitude_at(io, m, 0)
+        if !io.bit(&mut self.class[0], m >= 2) {
+            1
+        } else if !io.bit(&mut self.class[1], m >= 4) {
+            2 | io.bit(&mut self.mant_hi[1], m & 1 == 1) as u32
+        } else {
+            self.magnitude_from_2(io, m)
+        }
     }
 
-    /// [`IntModel::magnitude`] with the class decisions below `first` already coded (as "more").
-    #[inline(always)]
-    fn magnitude_at<B: BitIo>(&mut self, io: &mut B, m: u32, first: u32) -> u32 {
+    /// [`IntModel::magnitude`] from class 2 on (both class decisions below it coded as "more").
+    #[inline(never)]
+    fn magnitude_from_2<B: BitIo>(&mut self, io: &mut B, m: u32) -> u32 {
         let c_enc = 31 - m.max(1).leading_zeros();
-        let mut c = first;
+        let mut c = 2u32;
         while c < MAX_CLASS {
             let more = io.bit(&mut self.class[c as usize], c < c_enc);
             if !more {
@@ -53,27 +61,16 @@ impl IntModel {
             }
             c += 1;
         }
-        if c == 0 {
-            return 1;
-        }
         let ci = c as usize;
         // mantissa: c bits below the leading one.
         let hi = io.bit(&mut self.mant_hi[ci], (m >> (c - 1)) & 1 == 1) as u32;
-        let mut v = 2 | hi;
-        if c >= 2 {
-            let lo = io.bit(&mut self.mant_lo[ci][hi as usize], (m >> (c - 2)) & 1 == 1) as u32;
-            v = (v << 1) | lo;
-            if c >= 3 {
-                let rest = io.bits(m, c - 2);
-                v = (v << (c - 2)) | rest;
-            }
+        let lo = io.bit(&mut self.mant_lo[ci][hi as usize], (m >> (c - 2)) & 1 == 1) as u32;
+        let v = ((2 | hi) << 1) | lo;
+        if c >= 3 {
+            (v << (c - 2)) | io.bits(m, c - 2)
+        } else {
+            v
         }
-        v
-    }
-
-    #[inline(never)]
-    fn magnitude_from_2<B: BitIo>(&mut self, io: &mut B, m: u32) -> u32 {
-        self.magnitude_at(io, m, 2)
     }
 
     /// Codes a signed value in `[-(2^31 - 1), 2^31 - 1]`.
@@ -90,15 +87,7 @@ impl IntModel {
     #[inline(never)]
     fn nonzero<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
         let neg = io.bit(&mut self.sign, value < 0);
-        let m = value.unsigned_abs();
-        // The magnitude's first two classes spelled out (most values are 1 to 3), then `magnitude`.
-        let mag = if !io.bit(&mut self.class[0], m >= 2) {
-            1
-        } else if !io.bit(&mut self.class[1], m >= 4) {
-            2 | io.bit(&mut self.mant_hi[1], m & 1 == 1) as u32
-        } else {
-            self.magnitude_from_2(io, m)
-        } as i64;
+        let mag = self.magnitude(io, value.unsigned_abs()) as i64;
         (if neg { -mag } else { mag }) as i32
     }
 
