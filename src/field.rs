@@ -35,17 +35,25 @@ pub struct Field {
 }
 
 /// A cell's corners arranged for interpolation: for the x-edges (y,z) = (0,0), (1,0), (0,1), (1,1),
-/// lane `3 * edge + axis` holds the corner at x = 0 (`lo`) and the corner at x = 1 minus it (`d`).
+/// `lo[edge]` holds the corner at x = 0 and `d[edge]` the corner at x = 1 minus it, one lane per
+/// axis and a zero fourth lane (so that each edge is one vector of four).
 #[derive(Clone, Copy, Debug)]
 struct CellEdges {
-    lo: [i32; 12],
-    d: [i32; 12],
+    lo: [[i32; 4]; 4],
+    d: [[i32; 4]; 4],
 }
 
-/// `lerp` with `b - a` given: `a + ((d * u + 128) >> 8)`, the same integers as [`crate::kernels::lerp`].
+/// `lerp` with `b - a` given, lane by lane: `a + ((d * u + 128) >> 8)`, the same integers as
+/// [`crate::kernels::lerp`] (`|d| < 2^23` and `u <= 256`, so the product fits in 32 bits; written
+/// as a wrapping product, which the compiler turns into vector multiplies on every x86-64).
 #[inline(always)]
-fn lerp_d(a: i32, d: i32, u: i32) -> i32 {
-    a + ((d * u + (FRAC_ONE / 2)) >> crate::kernels::FRAC_BITS)
+fn lerp4(a: [i32; 4], d: [i32; 4], u: i32) -> [i32; 4] {
+    std::array::from_fn(|i| a[i] + ((d[i].wrapping_mul(u) + (FRAC_ONE / 2)) >> crate::kernels::FRAC_BITS))
+}
+
+#[inline(always)]
+fn sub4(a: [i32; 4], b: [i32; 4]) -> [i32; 4] {
+    std::array::from_fn(|i| a[i] - b[i])
 }
 
 fn shape(prev: &[[i32; 3]], level: u32) -> (CellGeom, u32) {
@@ -61,11 +69,11 @@ impl Field {
             f.cells = (0..m * m * m)
                 .map(|c| {
                     let corners = f.corners([c % m, (c / m) % m, c / (m * m)]);
-                    let mut e = CellEdges { lo: [0; 12], d: [0; 12] };
+                    let mut e = CellEdges { lo: [[0; 4]; 4], d: [[0; 4]; 4] };
                     for j in 0..4 {
                         for a in 0..3 {
-                            e.lo[3 * j + a] = corners[2 * j][a];
-                            e.d[3 * j + a] = corners[2 * j + 1][a] - corners[2 * j][a];
+                            e.lo[j][a] = corners[2 * j][a];
+                            e.d[j][a] = corners[2 * j + 1][a] - corners[2 * j][a];
                         }
                     }
                     e
@@ -112,20 +120,11 @@ impl Field {
         let (c, u) = self.locate(p);
         let m = self.m();
         let e = &self.cells[(c[2] * m + c[1]) * m + c[0]];
-        // Three groups of four lanes, a shape the compiler turns into vector instructions.
-        let mut x = [0i32; 12];
-        for (xs, (lo, d)) in x.chunks_exact_mut(4).zip(e.lo.chunks_exact(4).zip(e.d.chunks_exact(4))) {
-            for i in 0..4 {
-                xs[i] = lerp_d(lo[i], d[i], u[0]);
-            }
-        }
-        let mut out = [0i32; 3];
-        for a in 0..3 {
-            let f0 = lerp_d(x[a], x[3 + a] - x[a], u[1]);
-            let f1 = lerp_d(x[6 + a], x[9 + a] - x[6 + a], u[1]);
-            out[a] = lerp_d(f0, f1 - f0, u[2]);
-        }
-        out
+        let x: [[i32; 4]; 4] = std::array::from_fn(|j| lerp4(e.lo[j], e.d[j], u[0]));
+        let f0 = lerp4(x[0], sub4(x[1], x[0]), u[1]);
+        let f1 = lerp4(x[2], sub4(x[3], x[2]), u[1]);
+        let out = lerp4(f0, sub4(f1, f0), u[2]);
+        [out[0], out[1], out[2]]
     }
 
     /// The reference form of [`Field::motion`]: [`trilerp`] of the gathered corners.

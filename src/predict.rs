@@ -128,6 +128,21 @@ pub fn mean(sum: i64, n: i64) -> i64 {
     }
 }
 
+/// [`mean`] of three sums with one count. Where every sum fits in 32 bits (always, on any stream
+/// an encoder writes) the product fits in 64, so that is one 64-bit multiply per sum; one test for
+/// the three.
+#[inline(always)]
+fn mean3(s: [i64; 3], n: i64) -> [i64; 3] {
+    let small = (s[0] as i32 as i64 == s[0]) & (s[1] as i32 as i64 == s[1]) & (s[2] as i32 as i64 == s[2]);
+    if n <= 64 && small {
+        let r = RECIP[n as usize] as i64;
+        // |s| < 2^31 and r <= 2^32: |s r| + 2^31 < 2^63.
+        s.map(|x| (x * r + (1 << 31)) >> 32)
+    } else {
+        s.map(|x| mean(x, n))
+    }
+}
+
 /// Encoder: the residual of vertex `v` from prediction `pred`: the nearest lattice point, then the
 /// one toward the prediction that still meets the bound and costs the fewest bits in the residual
 /// models as they stand. Out of line, to keep the decoder's loop small.
@@ -352,7 +367,7 @@ impl Frame<'_, '_> {
                 }
                 if VEL == 2 {
                     let k = len as i64 + 1;
-                    base = [mean(sv[0], k) as i32, mean(sv[1], k) as i32, mean(sv[2], k) as i32];
+                    base = mean3(sv, k).map(|x| x as i32);
                 }
                 if !self.corr {
                     acc[..3].fill(0);
@@ -373,8 +388,9 @@ impl Frame<'_, '_> {
                 }
             }
             let mut pred = [0i32; 3];
+            let c3 = if cnt > 0 { mean3([acc[0], acc[1], acc[2]], cnt) } else { [0; 3] };
             for a in 0..3 {
-                let c = if cnt > 0 { mean(acc[a], cnt) } else { 0 };
+                let c = c3[a];
                 pred[a] = (p[a] as i64 + base[a] as i64 + c).clamp(-(1 << 29), 1 << 29) as i32;
             }
             let ctx = if twin < v { TWIN_CTX } else { ctx_of(acc[3], cnt) };
@@ -404,5 +420,34 @@ impl Frame<'_, '_> {
             self.done[v] = d;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean3_is_mean() {
+        // Around the 32-bit boundary of the fast path and far beyond it, for every count.
+        let edges =
+            [0i64, 1, -1, 2, 3, -5, 1 << 20, (1 << 31) - 1, -(1 << 31), 1 << 31, -(1 << 31) - 1, 1 << 40, -(1 << 45)];
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for n in 1..=70i64 {
+            for i in 0..400 {
+                let s = std::array::from_fn(|a| match i % 3 {
+                    0 => edges[(i / 3 + a * 5) % edges.len()],
+                    1 => (rnd() as i64) >> (33 + (a as u32)),
+                    _ => (rnd() as i64) >> 20,
+                });
+                assert_eq!(mean3(s, n), s.map(|x| mean(x, n)), "sums {s:?}, n {n}");
+            }
+        }
     }
 }
