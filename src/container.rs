@@ -7,10 +7,14 @@ use crate::error::{Error, Result};
 
 /// First 8 bytes of every `.hym` file.
 pub const MAGIC: [u8; 8] = [0x89, b'H', b'Y', b'M', b'\r', b'\n', 0x1A, b'\n'];
-/// Format version written and read by this build. 3: the triangle block is coded against all open
-/// edges (`connectivity.rs`). 2 (not read): predictive frames weld twins, give twins their own
-/// context and have the smoothed-velocity predictor. 1: a development format.
-pub const VERSION: u16 = 3;
+/// Format version written by this build. 4: predictive frames of at least
+/// [`crate::predict::LANES_MIN`] bytes are in three lanes. 3 (still read: the same but every
+/// predictive frame in one lane): the triangle block is coded against all open edges
+/// (`connectivity.rs`). 2 (not read): predictive frames weld twins, give twins their own context and
+/// have the smoothed-velocity predictor. 1: a development format.
+pub const VERSION: u16 = 4;
+/// The oldest version this build reads.
+pub const OLDEST_READ: u16 = 3;
 /// The fewest bytes a triangle block of `triangle_count` triangles may have (see `parse_head`).
 pub fn min_triangle_block(triangle_count: usize) -> usize {
     triangle_count.div_ceil(256).saturating_sub(8)
@@ -74,6 +78,8 @@ impl FrameKind {
 /// The fixed header of a stream.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Header {
+    /// Format version of the stream ([`VERSION`] for every stream this build writes).
+    pub version: u16,
     pub vertex_count: u32,
     pub frame_count: u32,
     pub triangle_count: u32,
@@ -141,6 +147,7 @@ fn put_varint(out: &mut Vec<u8>, mut v: u64) {
 pub fn header_bytes(h: &Header) -> Vec<u8> {
     let mut out = Vec::with_capacity(16 + HEADER_LEN);
     out.extend_from_slice(&MAGIC);
+    // Written as this build's version whatever `h.version` says: it writes no other layout.
     out.extend_from_slice(&VERSION.to_le_bytes());
     out.extend_from_slice(&(HEADER_LEN as u16).to_le_bytes());
     let start = out.len();
@@ -295,8 +302,10 @@ fn parse_head(bytes: &[u8]) -> Result<(Header, TriangleBlock, Cursor<'_>)> {
         return Err(Error::corrupt(0, None, "not a hymesh stream (bad magic)"));
     }
     let version = c.u16("version")?;
-    if version != VERSION {
-        return Err(Error::Unsupported(format!("format version {version}; this build reads version {VERSION}")));
+    if !(OLDEST_READ..=VERSION).contains(&version) {
+        return Err(Error::Unsupported(format!(
+            "format version {version}; this build reads versions {OLDEST_READ} to {VERSION}"
+        )));
     }
     let hlen = c.u16("header length")? as usize;
     if hlen < HEADER_LEN {
@@ -323,6 +332,7 @@ fn parse_head(bytes: &[u8]) -> Result<(Header, TriangleBlock, Cursor<'_>)> {
     let fr = h.f32("")?;
     let sf = h.f32("")?;
     let header = Header {
+        version,
         vertex_count,
         frame_count,
         triangle_count,

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::intra::{code_intra, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, OctreeModels};
-use crate::predict::{code_predict, code_twins, PredictModels, PredictScratch};
+use crate::predict::{code_twins, decode_predict, PredictModels, PredictScratch};
 use crate::rangecoder::RangeDecoder;
 
 struct State {
@@ -221,7 +221,8 @@ impl Decoder {
                     _ => {
                         let step = self.lattice.intra_step();
                         let (p2, models, scratch) = (s.prev2.as_deref(), &mut s.predict, &mut s.scratch);
-                        code_predict(&mut rd, &s.prev, p2, &self.adj, step, None, models, scratch)
+                        let lanes = self.layout.header.version >= 4;
+                        decode_predict(payload, lanes, &s.prev, p2, &self.adj, step, models, scratch)
                     }
                 };
                 rec.map(|rec| {

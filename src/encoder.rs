@@ -18,7 +18,7 @@ use crate::field::MAX_LEVEL as FIELD_LEVELS;
 use crate::intra::{code_intra, intra_quantize, IntraEnc, IntraModels, INTRA_PREDICTORS};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
-use crate::predict::{code_predict, code_twins, PredictEnc, PredictModels, PredictScratch};
+use crate::predict::{code_twins, encode_predict, PredictEnc, PredictModels, PredictScratch};
 use crate::rangecoder::RangeEncoder;
 
 /// The guaranteed maximum error, as users state it.
@@ -367,6 +367,7 @@ impl Setup {
         let mut tri_enc = RangeEncoder::new();
         code_triangles(&mut tri_enc, triangles.len(), v, Some(triangles)).expect("validated triangles");
         let header = Header {
+            version: crate::container::VERSION,
             vertex_count: v as u32,
             frame_count: 0,
             triangle_count: triangles.len() as u32,
@@ -658,20 +659,10 @@ impl IntervalCoder {
                         .par_iter()
                         .map(|&(p, field)| {
                             let mut m = models.predict.clone();
-                            let mut enc = RangeEncoder::new();
                             let e = PredictEnc { orig, r2: ctx.lattice.r2, predictor: p, field };
-                            let rec = code_predict(
-                                &mut enc,
-                                prev,
-                                prev2,
-                                ctx.adj,
-                                step,
-                                Some(e),
-                                &mut m,
-                                &mut PredictScratch::default(),
-                            )
-                            .expect("encoder input in range");
-                            (enc.finish(), rec, m, p + 4 * field)
+                            let mut scratch = PredictScratch::default();
+                            let (payload, rec) = encode_predict(prev, prev2, ctx.adj, step, e, &mut m, &mut scratch);
+                            (payload, rec, m, p + 4 * field)
                         })
                         .collect::<Vec<_>>()
                         .into_iter()

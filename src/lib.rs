@@ -97,4 +97,5 @@ pub mod internals {
         OCTREE_CHECK_WGSL,
     };
     pub use crate::octree::quantize_vectors;
+    pub use crate::predict::LANES_MIN;
 }

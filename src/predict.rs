@@ -15,7 +15,7 @@ use crate::animation::Adjacency;
 use crate::field::{code_field, FieldModels};
 use crate::intcoder::IntModel;
 use crate::lattice::{round_div, within};
-use crate::rangecoder::BitIo;
+use crate::rangecoder::{BitIo, Prob, RangeDecoder, RangeEncoder};
 
 /// Number of predictors; part of the format.
 pub const PREDICTORS: u32 = 4;
@@ -186,11 +186,11 @@ fn choose_residual(e: &PredictEnc<'_>, v: usize, pred: [i32; 3], step: i32, mode
     best
 }
 
-/// Codes one predictive frame; returns the reconstruction. `prev2` is the frame before `prev` when
-/// the interval has one. Encoder: pass `enc`; decoder: `None`.
+/// Codes one predictive frame into (or from) `lanes`; returns the reconstruction. `prev2` is the
+/// frame before `prev` when the interval has one. Encoder: pass `enc`; decoder: `None`.
 #[allow(clippy::too_many_arguments)]
-pub fn code_predict<B: BitIo>(
-    io: &mut B,
+fn code_predict<L: Lanes>(
+    lanes: &mut L,
     prev: &[[i32; 3]],
     prev2: Option<&[[i32; 3]]>,
     adj: &Adjacency,
@@ -199,6 +199,7 @@ pub fn code_predict<B: BitIo>(
     models: &mut PredictModels,
     scratch: &mut PredictScratch,
 ) -> Result<Vec<[i32; 3]>, String> {
+    let io = &mut LaneIo { lanes: &mut *lanes, lane: 0 };
     let predictor = io.bits(enc.as_ref().map_or(0, |e| e.predictor), 2);
     if predictor >= PREDICTORS {
         return Err(format!("unknown predictor {predictor}"));
@@ -247,15 +248,192 @@ pub fn code_predict<B: BitIo>(
     };
     // One copy of the loop per base, so that the per-vertex work has no mode tests.
     let run = match (vel_mode, field.is_some()) {
-        (Velocity::None, false) => Frame::run::<B, 0, false>,
-        (Velocity::None, true) => Frame::run::<B, 0, true>,
-        (Velocity::Own, false) => Frame::run::<B, 1, false>,
-        (Velocity::Own, true) => Frame::run::<B, 1, true>,
-        (Velocity::Smooth, false) => Frame::run::<B, 2, false>,
-        (Velocity::Smooth, true) => Frame::run::<B, 2, true>,
+        (Velocity::None, false) => Frame::run::<L, 0, false>,
+        (Velocity::None, true) => Frame::run::<L, 0, true>,
+        (Velocity::Own, false) => Frame::run::<L, 1, false>,
+        (Velocity::Own, true) => Frame::run::<L, 1, true>,
+        (Velocity::Smooth, false) => Frame::run::<L, 2, false>,
+        (Velocity::Smooth, true) => Frame::run::<L, 2, true>,
     };
-    run(&mut frame, io)?;
+    run(&mut frame, lanes)?;
     Ok(rec)
+}
+
+/// Payloads of at least this many bytes are in three lanes, shorter ones in one. Part of the format
+/// (version 4).
+pub const LANES_MIN: usize = 1024;
+
+/// Where a predictive frame's decisions go: lane `a` takes axis `a`'s residuals, lane 0 also the
+/// frame's parameters and field. In three lanes (three range coders) the decoder works the three
+/// axes of a vertex in parallel; in one, every lane is the same coder (`docs/FORMAT.md`).
+trait Lanes {
+    fn bit(&mut self, lane: usize, prob: &mut Prob, bit: bool) -> bool;
+    fn bits(&mut self, lane: usize, value: u32, nbits: u32) -> u32;
+}
+
+/// Three coders, one per lane.
+impl<B: BitIo> Lanes for [B; 3] {
+    #[inline(always)]
+    fn bit(&mut self, lane: usize, prob: &mut Prob, bit: bool) -> bool {
+        self[lane].bit(prob, bit)
+    }
+    #[inline(always)]
+    fn bits(&mut self, lane: usize, value: u32, nbits: u32) -> u32 {
+        self[lane].bits(value, nbits)
+    }
+}
+
+/// One coder for every lane (held by value: one indirection less on every decision).
+struct One<B>(B);
+
+impl<B: BitIo> Lanes for One<B> {
+    #[inline(always)]
+    fn bit(&mut self, _lane: usize, prob: &mut Prob, bit: bool) -> bool {
+        self.0.bit(prob, bit)
+    }
+    #[inline(always)]
+    fn bits(&mut self, _lane: usize, value: u32, nbits: u32) -> u32 {
+        self.0.bits(value, nbits)
+    }
+}
+
+/// Encoder: both layouts at once, three lanes and one, from one pass over the frame (each decision
+/// is coded in both with the probability it had before it; the models adapt once).
+struct Both {
+    lanes: [RangeEncoder; 3],
+    one: RangeEncoder,
+}
+
+impl Lanes for Both {
+    #[inline]
+    fn bit(&mut self, lane: usize, prob: &mut Prob, bit: bool) -> bool {
+        let mut before = *prob;
+        self.one.bit(&mut before, bit);
+        self.lanes[lane].bit(prob, bit);
+        bit
+    }
+    #[inline]
+    fn bits(&mut self, lane: usize, value: u32, nbits: u32) -> u32 {
+        self.one.bits(value, nbits);
+        BitIo::bits(&mut self.lanes[lane], value, nbits)
+    }
+}
+
+/// One lane of a [`Lanes`], as a [`BitIo`] for the integer models.
+struct LaneIo<'a, L> {
+    lanes: &'a mut L,
+    lane: usize,
+}
+
+impl<L: Lanes> BitIo for LaneIo<'_, L> {
+    #[inline(always)]
+    fn bit(&mut self, prob: &mut Prob, bit: bool) -> bool {
+        self.lanes.bit(self.lane, prob, bit)
+    }
+    #[inline(always)]
+    fn bits(&mut self, value: u32, nbits: u32) -> u32 {
+        self.lanes.bits(self.lane, value, nbits)
+    }
+}
+
+/// Decoder: one predictive frame from its payload; `lanes`: whether the stream's format has lanes
+/// (version 4; in version 3 every payload is one lane).
+#[allow(clippy::too_many_arguments)]
+pub fn decode_predict(
+    payload: &[u8],
+    lanes: bool,
+    prev: &[[i32; 3]],
+    prev2: Option<&[[i32; 3]]>,
+    adj: &Adjacency,
+    step: i32,
+    models: &mut PredictModels,
+    scratch: &mut PredictScratch,
+) -> Result<Vec<[i32; 3]>, String> {
+    if lanes && payload.len() >= LANES_MIN {
+        let mut l = split_lanes(payload)?.map(RangeDecoder::new);
+        code_predict(&mut l, prev, prev2, adj, step, None, models, scratch)
+    } else {
+        code_predict(&mut One(RangeDecoder::new(payload)), prev, prev2, adj, step, None, models, scratch)
+    }
+}
+
+/// Encoder: one predictive frame; returns its payload (in three lanes or one, by [`LANES_MIN`]) and
+/// the reconstruction.
+pub fn encode_predict(
+    prev: &[[i32; 3]],
+    prev2: Option<&[[i32; 3]]>,
+    adj: &Adjacency,
+    step: i32,
+    enc: PredictEnc<'_>,
+    models: &mut PredictModels,
+    scratch: &mut PredictScratch,
+) -> (Vec<u8>, Vec<[i32; 3]>) {
+    let mut both = Both { lanes: std::array::from_fn(|_| RangeEncoder::new()), one: RangeEncoder::new() };
+    let rec =
+        code_predict(&mut both, prev, prev2, adj, step, Some(enc), models, scratch).expect("encoder input in range");
+    let payload = layout(both.one.finish(), both.lanes.map(RangeEncoder::finish));
+    (payload, rec)
+}
+
+/// The payload of a frame coded both ways: one lane when that is under [`LANES_MIN`] bytes, else
+/// three, at least [`LANES_MIN`] bytes long (zeros appended to the last lane decode the same), so
+/// that its length tells the decoder which.
+fn layout(one: Vec<u8>, lanes: [Vec<u8>; 3]) -> Vec<u8> {
+    if one.len() < LANES_MIN {
+        return one;
+    }
+    let mut l = join_lanes(lanes);
+    if l.len() < LANES_MIN {
+        l.resize(LANES_MIN, 0);
+    }
+    l
+}
+
+/// The three lanes as one payload: the lengths of lanes 0 and 1 as varints, then the lanes.
+fn join_lanes(lanes: [Vec<u8>; 3]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(lanes.iter().map(Vec::len).sum::<usize>() + 8);
+    for l in &lanes[..2] {
+        let mut v = l.len();
+        while v >= 0x80 {
+            out.push(v as u8 | 0x80);
+            v >>= 7;
+        }
+        out.push(v as u8);
+    }
+    for l in &lanes {
+        out.extend_from_slice(l);
+    }
+    out
+}
+
+/// Splits a payload written by [`join_lanes`] (lane 2 runs to its end).
+fn split_lanes(payload: &[u8]) -> Result<[&[u8]; 3], String> {
+    let mut pos = 0usize;
+    let mut len = [0usize; 2];
+    for (i, l) in len.iter_mut().enumerate() {
+        let mut v = 0usize;
+        let mut shift = 0u32;
+        loop {
+            let Some(&b) = payload.get(pos) else { return Err(format!("lane {i}'s length runs past the payload")) };
+            pos += 1;
+            if shift > 28 {
+                return Err(format!("lane {i}'s length is longer than 5 bytes"));
+            }
+            v |= ((b & 0x7F) as usize) << shift;
+            shift += 7;
+            if b & 0x80 == 0 {
+                break;
+            }
+        }
+        *l = v;
+    }
+    let rest = payload.len() - pos;
+    if len[0] > rest || len[1] > rest - len[0] {
+        return Err(format!("lanes of {} and {} bytes in a payload of {rest} bytes after the lengths", len[0], len[1]));
+    }
+    let (a, r) = payload[pos..].split_at(len[0]);
+    let (b, c) = r.split_at(len[1]);
+    Ok([a, b, c])
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -290,7 +468,7 @@ impl Frame<'_, '_> {
     /// Codes every vertex. `VEL`: 0 no base velocity, 1 the vertex's own, 2 the mean over the
     /// vertex and its neighbours (`mean`, part of the format; a copy takes its first copy's).
     /// `FIELD`: the motion field is added to the base.
-    fn run<B: BitIo, const VEL: u8, const FIELD: bool>(&mut self, io: &mut B) -> Result<(), String> {
+    fn run<L: Lanes, const VEL: u8, const FIELD: bool>(&mut self, lanes: &mut L) -> Result<(), String> {
         let n = self.prev.len();
         let s = self.step as i64;
         // Indexed by vertex, with a zero entry at n for the slots' padding (never written; the
@@ -404,7 +582,7 @@ impl Frame<'_, '_> {
             let mut d = [0i32; 4];
             let mut rabs = 0u64;
             for a in 0..3 {
-                let r = self.resid[ctx][a].code(io, want[a]);
+                let r = self.resid[ctx][a].code(&mut LaneIo { lanes: &mut *lanes, lane: a }, want[a]);
                 let x = pred[a] as i64 + r as i64 * s;
                 if x.abs() > 1 << 29 {
                     return Err(format!("vertex {v}: position out of range"));
@@ -426,6 +604,36 @@ impl Frame<'_, '_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lanes_layout_by_length() {
+        let lanes = || [vec![1u8; 300], vec![2u8; 200], vec![3u8; 100]];
+        // Under LANES_MIN in one lane: kept as it is.
+        assert_eq!(layout(vec![7; LANES_MIN - 1], lanes()), vec![7; LANES_MIN - 1]);
+        // Otherwise three lanes, padded to LANES_MIN; they split back, the padding in lane 2.
+        let p = layout(vec![7; LANES_MIN], lanes());
+        assert_eq!(p.len(), LANES_MIN);
+        let [a, b, c] = split_lanes(&p).unwrap();
+        assert_eq!((a, b), (&[1u8; 300][..], &[2u8; 200][..]));
+        assert_eq!(&c[..100], &[3u8; 100][..]);
+        assert!(c[100..].iter().all(|&x| x == 0));
+        // Long lanes: two-byte lengths, no padding.
+        let big = [vec![4u8; 5000], vec![5u8; 130], vec![]];
+        let p = layout(vec![0; 6000], big.clone());
+        assert_eq!(p.len(), 2 + 2 + 5130);
+        assert_eq!(split_lanes(&p).unwrap(), [&big[0][..], &big[1][..], &big[2][..]]);
+    }
+
+    #[test]
+    fn damaged_lane_lengths_are_errors() {
+        assert!(split_lanes(&[]).unwrap_err().contains("runs past"));
+        assert!(split_lanes(&[0x80, 0x80]).unwrap_err().contains("runs past"));
+        assert!(split_lanes(&[0xFF; 8]).unwrap_err().contains("longer than 5 bytes"));
+        assert!(split_lanes(&[5, 0, 1, 2, 3]).unwrap_err().contains("lanes of 5 and 0 bytes"));
+        assert!(split_lanes(&[2, 2, 1, 2, 3]).unwrap_err().contains("lanes of 2 and 2 bytes"));
+        // Lengths at the limit of the payload: lane 2 empty.
+        assert_eq!(split_lanes(&[1, 2, 9, 8, 7]).unwrap(), [&[9u8][..], &[8u8, 7][..], &[][..]]);
+    }
 
     #[test]
     fn mean3_is_mean() {

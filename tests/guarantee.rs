@@ -86,6 +86,18 @@ proptest! {
         };
         check(&anim, t, md, kfi);
     }
+
+    /// Meshes large enough that predictive frames reach three lanes (`LANES_MIN` bytes and more).
+    #[test]
+    fn bound_holds_on_large_frames(
+        nx in 30usize..48, ny in 30usize..48, frames in 2usize..5,
+        m in prop_oneof![Just(Motion::Noise), Just(Motion::Jump), Just(Motion::Twist)],
+        pct_exp in -3.0f64..-1.0, kfi in 0u32..3, seed in any::<u64>(),
+    ) {
+        let (base, tris) = grid(nx, ny);
+        let anim = animate(&base, &tris, frames, m, 1.0, 0.0, seed);
+        check(&anim, Threshold::Percent(10f64.powf(pct_exp)), Mode::Best, kfi);
+    }
 }
 
 #[test]

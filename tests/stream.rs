@@ -118,3 +118,61 @@ fn parallel_and_sequential_encodes_are_identical() {
         assert!(seq == par, "{mode:?}: parallel encode differs from sequential");
     }
 }
+
+/// `bytes` with its format version set to `version` and the header checksum recomputed.
+fn with_version(bytes: &[u8], version: u16) -> Vec<u8> {
+    let mut b = bytes.to_vec();
+    b[8..10].copy_from_slice(&version.to_le_bytes());
+    let hl = u16::from_le_bytes([b[10], b[11]]) as usize;
+    let c = hymesh::internals::crc(&b[..12 + hl]);
+    b[12 + hl..16 + hl].copy_from_slice(&c.to_le_bytes());
+    b
+}
+
+#[test]
+fn format_versions_read_and_refused() {
+    // A stream whose predictive frames are all under LANES_MIN bytes is, as version 3 (where every
+    // predictive frame is one lane), the same stream: it decodes to the same frames.
+    let (_, bytes) = sample(0);
+    let dec = Decoder::new(bytes.clone()).unwrap();
+    assert_eq!(dec.header().version, 4);
+    assert!(dec.frames().iter().all(|e| (e.len as usize) < hymesh::internals::LANES_MIN));
+    let want = Decoder::new(bytes.clone()).unwrap().decode_all().unwrap();
+    let mut v3 = Decoder::new(with_version(&bytes, 3)).unwrap();
+    assert_eq!(v3.header().version, 3);
+    assert_eq!(v3.decode_all().unwrap().frames, want.frames);
+    for v in [1u16, 2, 5, 0xFFFF] {
+        let e = Decoder::new(with_version(&bytes, v)).err().unwrap().to_string();
+        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 4"), "{e}");
+    }
+}
+
+#[test]
+fn large_predictive_frames_are_in_three_lanes() {
+    // 2,500 vertices of noisy motion at a fine bound: predictive frames of several kilobytes.
+    let (base, tris) = grid(50, 50);
+    let anim = animate(&base, &tris, 4, Motion::Noise, 1.0, 0.0, 11);
+    let mut o = EncodeOptions::new(Threshold::Percent(0.02));
+    o.device = Device::Cpu;
+    o.keep_reconstruction = true;
+    let enc = Encoder::new(o).encode(&anim).unwrap();
+    let mut dec = Decoder::new(enc.bytes.clone()).unwrap();
+    let lanes =
+        dec.frames().iter().filter(|e| e.kind == FrameKind::Predict && e.len as usize >= hymesh::internals::LANES_MIN);
+    assert!(lanes.count() >= 2, "{:?}", dec.frames());
+    let out = dec.decode_all().unwrap();
+    let recon = enc.reconstruction.unwrap();
+    for (a, b) in recon.iter().zip(&out.frames) {
+        assert!(a.iter().zip(b).all(|(p, q)| p.map(f32::to_bits) == q.map(f32::to_bits)));
+    }
+    // Read as version 3 (one lane), the same bytes are other decisions: never the same frames.
+    let as_v3 = Decoder::new(with_version(&enc.bytes, 3)).unwrap().decode_all();
+    assert!(as_v3.map_or(true, |a| a.frames != out.frames));
+    // A damaged lane length is a clear error, not a panic.
+    let f = dec.frames()[1];
+    let mut b = enc.bytes.clone();
+    b[f.offset as usize] = 0xFF;
+    b[f.offset as usize + 1] = 0x7F;
+    let (frames, lost) = Decoder::new_tolerant(b).unwrap().decode_all_keep_going();
+    assert!(frames[0].is_some() && lost.len() == 1 && lost[0].frames.start == 1, "{lost:?}");
+}
