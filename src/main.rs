@@ -246,6 +246,7 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
             let mode = ["hybrid", "octree", "delta", "best"].get(h.mode as usize).copied().unwrap_or("unknown");
             let inter = (f - count(FrameKind::Key)).max(1) as f64;
             let out = json!({
+                "format_version": h.version,
                 "vertices": v, "frames": f, "triangles": h.triangle_count,
                 "max_error": h.max_error,
                 "max_error_pct": 100.0 * h.max_error / h.extent,
@@ -270,7 +271,11 @@ fn run(cli: Cli) -> Result<ExitCode, hymesh::Error> {
                 out!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
             } else {
                 out!("{}", input.display());
-                out!("  {v} vertices, {} triangles, {f} frames, mode {mode}", h.triangle_count);
+                out!(
+                    "  {v} vertices, {} triangles, {f} frames, mode {mode}, format version {}",
+                    h.triangle_count,
+                    h.version
+                );
                 out!(
                     "  max error {:.6e} ({:.4} % of extent {:.6})",
                     h.max_error,
