@@ -96,12 +96,40 @@ pub struct PredictEnc<'a> {
 /// Compared without dividing: `m < k` exactly when `4 sum < 3 n k`.
 #[inline]
 fn ctx_of(sum_abs: i64, n: i64) -> usize {
+    if (n as u64) < CTX_TABLE.len() as u64 {
+        // Up to 4 neighbours (nearly every vertex): one lookup.
+        // (The sums are never negative; as unsigned, one would still index in bounds.)
+        return CTX_TABLE[n as usize][((4 * sum_abs) as u64).min(CTX_Q_MAX as u64) as usize] as usize;
+    }
+    ctx_of_q(4 * sum_abs, n)
+}
+
+/// `4 sum` at and above which every count up to 4 is in the top bucket.
+const CTX_Q_MAX: i64 = 17 * 3 * 4;
+
+/// [`ctx_of_q`] for counts 0 to 4, by `min(4 sum, CTX_Q_MAX)`.
+static CTX_TABLE: [[u8; CTX_Q_MAX as usize + 1]; 5] = {
+    let mut t = [[0u8; CTX_Q_MAX as usize + 1]; 5];
+    let mut n = 0;
+    while n < 5 {
+        let mut q = 0;
+        while q <= CTX_Q_MAX {
+            t[n][q as usize] = ctx_of_q(q, n as i64) as u8;
+            q += 1;
+        }
+        n += 1;
+    }
+    t
+};
+
+/// The bucket of `q = 4 sum` over `n` neighbours, by comparisons. Branch-free: the bucket varies
+/// from vertex to vertex and would mispredict.
+#[inline]
+const fn ctx_of_q(q: i64, n: i64) -> usize {
     if n == 0 {
         return ALONE_CTX;
     }
-    let q = 4 * sum_abs;
     let u = 3 * n;
-    // Branch-free: the bucket varies from vertex to vertex and would mispredict.
     (q >= u) as usize + (q >= 3 * u) as usize + (q >= 7 * u) as usize + (q >= 17 * u) as usize
 }
 
@@ -604,6 +632,15 @@ impl Frame<'_, '_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn context_table_is_the_comparisons() {
+        for n in 0..=9i64 {
+            for sum in (0..400).chain([1 << 20, 9 << 20]) {
+                assert_eq!(ctx_of(sum, n), ctx_of_q(4 * sum, n), "sum {sum}, n {n}");
+            }
+        }
+    }
 
     #[test]
     fn lanes_layout_by_length() {
