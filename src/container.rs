@@ -78,7 +78,8 @@ impl FrameKind {
 /// The fixed header of a stream.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Header {
-    /// Format version of the stream ([`VERSION`] for every stream this build writes).
+    /// Format version of the stream: 4 for every stream this build writes; it also reads 3
+    /// (`docs/FORMAT.md`).
     pub version: u16,
     pub vertex_count: u32,
     pub frame_count: u32,
@@ -564,7 +565,7 @@ fn read_index(bytes: &[u8], frames_start: usize, frame_count: u32) -> Result<(Ve
 ///
 /// Frames that cannot be located get placeholder entries (`start`, `offset` and `len` 0; kind
 /// `Key` where the index lists a key frame, else `Delta`) and are listed in
-/// [`Recovery::unlocated`]. A damaged header or an unreadable triangle list is still an error:
+/// `Recovery::unlocated`. A damaged header or an unreadable triangle list is still an error:
 /// nothing can be decoded without them.
 pub fn parse_tolerant(bytes: &[u8]) -> Result<(Layout, Recovery)> {
     let (header, (triangles_offset, triangles_len, triangles_crc), c) = parse_head(bytes)?;
