@@ -136,12 +136,37 @@ pub fn frame_crc(word: &[u8], payload: &[u8]) -> u32 {
     h.finalize()
 }
 
-fn put_varint(out: &mut Vec<u8>, mut v: u64) {
+/// Appends `v` as a LEB128 varint (frame words here, lane lengths in `predict.rs`).
+pub(crate) fn put_varint(out: &mut Vec<u8>, mut v: u64) {
     while v >= 0x80 {
         out.push((v as u8) | 0x80);
         v >>= 7;
     }
     out.push(v as u8);
+}
+
+/// Why [`read_varint`] found no varint.
+#[derive(Debug, PartialEq, Eq)]
+pub(crate) enum VarintError {
+    /// The bytes end inside it.
+    Truncated,
+    /// Still continued after `max_bytes` bytes.
+    TooLong,
+}
+
+/// Reads a LEB128 varint of at most `max_bytes` (<= 10) bytes at `*pos`, advancing `*pos` past the
+/// bytes read.
+pub(crate) fn read_varint(bytes: &[u8], pos: &mut usize, max_bytes: u32) -> std::result::Result<u64, VarintError> {
+    let mut v = 0u64;
+    for i in 0..max_bytes {
+        let &b = bytes.get(*pos).ok_or(VarintError::Truncated)?;
+        *pos += 1;
+        v |= ((b & 0x7F) as u64) << (7 * i);
+        if b & 0x80 == 0 {
+            return Ok(v);
+        }
+    }
+    Err(VarintError::TooLong)
 }
 
 /// Serialises the fixed header (magic through header checksum).
@@ -251,13 +276,16 @@ struct Cursor<'a> {
 }
 
 impl<'a> Cursor<'a> {
+    fn truncated(&self, n: usize, what: &str) -> Error {
+        Error::corrupt(
+            self.pos as u64,
+            None,
+            format!("truncated: {what} needs {n} bytes, {} left", self.b.len() - self.pos),
+        )
+    }
     fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8]> {
         if self.b.len() - self.pos < n {
-            return Err(Error::corrupt(
-                self.pos as u64,
-                None,
-                format!("truncated: {what} needs {n} bytes, {} left", self.b.len() - self.pos),
-            ));
+            return Err(self.truncated(n, what));
         }
         let s = &self.b[self.pos..self.pos + n];
         self.pos += n;
@@ -280,15 +308,10 @@ impl<'a> Cursor<'a> {
     }
     fn varint(&mut self, w: &str) -> Result<u64> {
         let start = self.pos;
-        let mut v = 0u64;
-        for i in 0..10 {
-            let b = self.take(1, w)?[0];
-            v |= ((b & 0x7F) as u64) << (7 * i);
-            if b & 0x80 == 0 {
-                return Ok(v);
-            }
-        }
-        Err(Error::corrupt(start as u64, None, format!("{w}: varint longer than 10 bytes")))
+        read_varint(self.b, &mut self.pos, 10).map_err(|e| match e {
+            VarintError::Truncated => self.truncated(1, w),
+            VarintError::TooLong => Error::corrupt(start as u64, None, format!("{w}: varint longer than 10 bytes")),
+        })
     }
 }
 

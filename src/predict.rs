@@ -12,6 +12,7 @@
 //! adaptive models whose context is the size of the neighbours' residuals (twins have their own).
 
 use crate::animation::Adjacency;
+use crate::container::{put_varint, read_varint, VarintError};
 use crate::field::{code_field, FieldModels};
 use crate::intcoder::IntModel;
 use crate::lattice::{round_div, within};
@@ -421,12 +422,7 @@ fn layout(one: Vec<u8>, lanes: [Vec<u8>; 3]) -> Vec<u8> {
 fn join_lanes(lanes: [Vec<u8>; 3]) -> Vec<u8> {
     let mut out = Vec::with_capacity(lanes.iter().map(Vec::len).sum::<usize>() + 8);
     for l in &lanes[..2] {
-        let mut v = l.len();
-        while v >= 0x80 {
-            out.push(v as u8 | 0x80);
-            v >>= 7;
-        }
-        out.push(v as u8);
+        put_varint(&mut out, l.len() as u64);
     }
     for l in &lanes {
         out.extend_from_slice(l);
@@ -439,21 +435,11 @@ fn split_lanes(payload: &[u8]) -> Result<[&[u8]; 3], String> {
     let mut pos = 0usize;
     let mut len = [0usize; 2];
     for (i, l) in len.iter_mut().enumerate() {
-        let mut v = 0usize;
-        let mut shift = 0u32;
-        loop {
-            let Some(&b) = payload.get(pos) else { return Err(format!("lane {i}'s length runs past the payload")) };
-            pos += 1;
-            if shift > 28 {
-                return Err(format!("lane {i}'s length is longer than 5 bytes"));
-            }
-            v |= ((b & 0x7F) as usize) << shift;
-            shift += 7;
-            if b & 0x80 == 0 {
-                break;
-            }
-        }
-        *l = v;
+        *l = match read_varint(payload, &mut pos, 5) {
+            Ok(v) => v as usize,
+            Err(VarintError::Truncated) => return Err(format!("lane {i}'s length runs past the payload")),
+            Err(VarintError::TooLong) => return Err(format!("lane {i}'s length is longer than 5 bytes")),
+        };
     }
     let rest = payload.len() - pos;
     if len[0] > rest || len[1] > rest - len[0] {
