@@ -148,16 +148,6 @@ fn csr<T: Copy + Default>(n: usize, pairs: &impl Pairs<T>) -> (Vec<u32>, Vec<T>)
     (start, items)
 }
 
-/// The pairs a closure visits (for one-off uses, where a call through `dyn` costs nothing that
-/// matters).
-struct FnPairs<F>(F);
-
-impl<T, F: Fn(&mut dyn FnMut(usize, T))> Pairs<T> for FnPairs<F> {
-    fn each(&self, mut f: impl FnMut(usize, T)) {
-        (self.0)(&mut f)
-    }
-}
-
 /// Both directions of every edge of every triangle, except loops and out-of-range indices.
 struct TrianglePairs<'a> {
     n: usize,
@@ -178,11 +168,32 @@ impl Pairs<u32> for TrianglePairs<'_> {
     }
 }
 
+/// Every edge `{p, q}`, `p < q`, of every proper triangle (three distinct corners, all in range),
+/// with the triangle's third corner: `[q, third]` in row `p`.
+struct EdgePairs<'a> {
+    n: usize,
+    triangles: &'a [[u32; 3]],
+}
+
+impl Pairs<[u32; 2]> for EdgePairs<'_> {
+    fn each(&self, mut f: impl FnMut(usize, [u32; 2])) {
+        for t in self.triangles {
+            let proper = t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| (x as usize) < self.n);
+            if proper {
+                for e in 0..3 {
+                    let (x, y, z) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
+                    f(x.min(y) as usize, [x.max(y), z]);
+                }
+            }
+        }
+    }
+}
+
 /// The pairs of a clonable iterator.
 struct IterPairs<I>(I);
 
-impl<I: Iterator<Item = (usize, u32)> + Clone> Pairs<u32> for IterPairs<I> {
-    fn each(&self, mut f: impl FnMut(usize, u32)) {
+impl<T, I: Iterator<Item = (usize, T)> + Clone> Pairs<T> for IterPairs<I> {
+    fn each(&self, mut f: impl FnMut(usize, T)) {
         for (v, nb) in self.0.clone() {
             f(v, nb);
         }
@@ -193,63 +204,43 @@ impl<I: Iterator<Item = (usize, u32)> + Clone> Pairs<u32> for IterPairs<I> {
 pub const MAX_PARALLELOGRAMS: usize = 8;
 
 /// Per vertex, its parallelograms (see [`Adjacency::parallelograms`]) in compressed rows, found
-/// through each vertex's triangles (counting sorts, [`csr`], no hashing): the result depends only on
-/// the triangle list.
+/// through the triangles' edges grouped by their lower end (counting sorts, [`csr`], no hashing):
+/// the result depends only on the triangle list.
 fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>) {
-    let proper = |t: &[u32; 3]| t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| (x as usize) < n);
-    // Triangles by vertex, and by their largest corner (the only corner whose parallelograms can
-    // have both other corners below it).
-    let each_proper = |f: &mut dyn FnMut(&[u32; 3], u32)| {
-        for (i, t) in triangles.iter().enumerate().filter(|(_, t)| proper(t)) {
-            f(t, i as u32);
-        }
-    };
-    let (ts, tl) = csr(
-        n,
-        &FnPairs(|f: &mut dyn FnMut(usize, u32)| {
-            each_proper(&mut |t, i| {
-                for &x in t {
-                    f(x as usize, i);
-                }
-            })
-        }),
-    );
-    let (ms, ml) = csr(
-        n,
-        &FnPairs(|f: &mut dyn FnMut(usize, u32)| each_proper(&mut |t, i| f(t[0].max(t[1]).max(t[2]) as usize, i))),
-    );
-    let pick = |x: u32| &tl[ts[x as usize] as usize..ts[x as usize + 1] as usize];
-    let mut par = Vec::with_capacity(triangles.len());
-    let mut out_start = vec![0u32; n + 1];
-    let mut row: Vec<[u32; 3]> = Vec::new();
-    for v in 0..n {
-        // Each parallelogram (v, [a, b, c]) of a triangle (v, a, b), v its largest corner, via the
-        // other triangles of edge ab, with c below v.
-        row.clear();
-        for &i in &ml[ms[v] as usize..ms[v + 1] as usize] {
-            let t = triangles[i as usize];
-            let e = t.iter().position(|&x| x as usize == v).unwrap_or(0);
-            let (x, y) = (t[(e + 1) % 3], t[(e + 2) % 3]);
-            let (a, b) = (x.min(y), x.max(y));
-            // The other triangles with the edge {a, b}: among a's (or b's, if fewer) triangles.
-            let (ra, rb) = (pick(a), pick(b));
-            for &u in if ra.len() <= rb.len() { ra } else { rb } {
-                let o = triangles[u as usize];
-                if u == i || !o.contains(&a) || !o.contains(&b) {
-                    continue;
-                }
-                let c = o[0] ^ o[1] ^ o[2] ^ a ^ b;
-                if (c as usize) < v {
-                    row.push([a, b, c]);
+    let (es, el) = csr(n, &EdgePairs { n, triangles });
+    // A triangle whose third corner `v` is its largest is `(v, p, q)` seen from its edge `{p, q}`;
+    // the other triangles on that edge, `(p, q, c)` with `c < v`, are in the same row.
+    let mut found: Vec<(u32, [u32; 3])> = Vec::new();
+    for p in 0..n {
+        let row = &el[es[p] as usize..es[p + 1] as usize];
+        for &[q, v] in row {
+            if v > q {
+                for &[q2, c] in row {
+                    if q2 == q && c < v {
+                        found.push((v, [p as u32, q, c]));
+                    }
                 }
             }
         }
-        row.sort_unstable();
-        row.dedup();
-        par.extend_from_slice(&row[..row.len().min(MAX_PARALLELOGRAMS)]);
-        out_start[v + 1] = par.len() as u32;
     }
-    (out_start, par)
+    let (fs, mut fl) = csr(n, &IterPairs(found.iter().map(|&(v, abc)| (v as usize, abc))));
+    let mut out_start = vec![0u32; n + 1];
+    let mut w = 0usize;
+    for v in 0..n {
+        let (a, b) = (fs[v] as usize, fs[v + 1] as usize);
+        let row = &mut fl[a..b];
+        row.sort_unstable();
+        let start = w;
+        for i in a..b {
+            if (i == a || fl[i] != fl[i - 1]) && w - start < MAX_PARALLELOGRAMS {
+                fl[w] = fl[i];
+                w += 1;
+            }
+        }
+        out_start[v + 1] = w as u32;
+    }
+    fl.truncate(w);
+    (out_start, fl)
 }
 
 /// A vertex's neighbours in fixed-size slots, for loops whose trip count does not depend on the
@@ -305,42 +296,72 @@ impl Adjacency {
         Adjacency::from_pairs(n, IterPairs(pairs))
     }
 
-    /// The rows of `n` vertices from `(vertex, neighbour)` pairs (iterated twice): counting sort, then
-    /// each row sorted and deduplicated in place, so that the result is independent of the pairs' order.
+    /// The rows of `n` vertices from `(vertex, neighbour)` pairs (iterated twice, every index below
+    /// `n`), each sorted and deduplicated, so that the result is independent of the pairs' order.
+    /// No comparison sort: the pairs are grouped by neighbour (a counting sort), then dealt out to
+    /// their vertices' rows in neighbour order, so each row fills in ascending order and its
+    /// duplicates arrive side by side.
     fn from_pairs(n: usize, pairs: impl Pairs<u32>) -> Adjacency {
-        let (start, mut list) = csr(n, &pairs);
-        let mut out_start = vec![0u32; n + 1];
-        let mut below = Vec::with_capacity(n);
+        // Counts by vertex (each row's room, duplicates included) and by neighbour.
+        let mut room = vec![0u32; n + 1];
+        let mut by_nb = vec![0u32; n + 1];
+        pairs.each(|v, nb| {
+            room[v + 1] += 1;
+            by_nb[nb as usize + 1] += 1;
+        });
+        for r in 0..n {
+            room[r + 1] += room[r];
+            by_nb[r + 1] += by_nb[r];
+        }
+        let total = room[n] as usize;
+        // The vertices of each neighbour.
+        let mut fill = by_nb.clone();
+        let mut of_nb = vec![0u32; total];
+        pairs.each(|v, nb| {
+            let f = &mut fill[nb as usize];
+            of_nb[*f as usize] = v as u32;
+            *f += 1;
+        });
+        drop(fill);
+        // Dealt out in neighbour order. A duplicate is written over by the next entry (branch-free:
+        // half the entries of a closed mesh are duplicates, in no predictable pattern).
+        let mut list = vec![0u32; total];
+        let mut len = vec![0u32; n];
+        let mut below = vec![0u32; n];
+        for nb in 0..n {
+            for &v in &of_nb[by_nb[nb] as usize..by_nb[nb + 1] as usize] {
+                let v = v as usize;
+                let (base, l) = (room[v] as usize, len[v] as usize);
+                let fresh = l == 0 || list[base + l - 1] != nb as u32;
+                list[base + l] = nb as u32;
+                len[v] += fresh as u32;
+                below[v] += (fresh && nb < v) as u32;
+            }
+        }
+        drop(of_nb);
+        // Packed, and copied into the slots.
+        let pad = n as u32;
+        let mut start = vec![0u32; n + 1];
+        let mut slots = Vec::with_capacity(n);
         let mut w = 0usize;
         for v in 0..n {
-            let (a, b) = (start[v] as usize, start[v + 1] as usize);
-            list[a..b].sort_unstable();
-            let row_start = w;
-            for i in a..b {
-                if i == a || list[i] != list[i - 1] {
-                    list[w] = list[i];
-                    w += 1;
-                }
+            let (a, l, e) = (room[v] as usize, len[v] as usize, below[v] as usize);
+            list.copy_within(a..a + l, w);
+            let row = &list[w..w + l];
+            let mut s = Slots { earlier: [pad; Slots::EARLIER], all: [pad; Slots::ALL], ..Default::default() };
+            if e <= Slots::EARLIER && l <= Slots::ALL {
+                s.earlier[..e].copy_from_slice(&row[..e]);
+                s.all[..l].copy_from_slice(row);
+                (s.fits, s.below, s.len) = (true, e as u8, l as u8);
             }
-            below.push(row_start as u32 + list[row_start..w].partition_point(|&x| (x as usize) < v) as u32);
-            out_start[v + 1] = w as u32;
+            slots.push(s);
+            below[v] = (w + e) as u32;
+            w += l;
+            start[v + 1] = w as u32;
         }
         list.truncate(w);
         list.shrink_to_fit();
-        let pad = n as u32;
-        let slots = (0..n)
-            .map(|v| {
-                let (a, b, e) = (out_start[v] as usize, out_start[v + 1] as usize, below[v] as usize);
-                let mut s = Slots { earlier: [pad; Slots::EARLIER], all: [pad; Slots::ALL], ..Default::default() };
-                if e - a <= Slots::EARLIER && b - a <= Slots::ALL {
-                    s.earlier[..e - a].copy_from_slice(&list[a..e]);
-                    s.all[..b - a].copy_from_slice(&list[a..b]);
-                    (s.fits, s.below, s.len) = (true, (e - a) as u8, (b - a) as u8);
-                }
-                s
-            })
-            .collect();
-        Adjacency { start: out_start, below, list, slots, par_start: Vec::new(), par: Vec::new() }
+        Adjacency { start, below, list, slots, par_start: Vec::new(), par: Vec::new() }
     }
 
     /// The row of `v` in fixed-size slots.
@@ -374,6 +395,74 @@ impl Adjacency {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Random triangle lists over `n` vertices, with repeated, degenerate and out-of-range corners.
+    fn random_triangles(seed: u64, n: u32, count: usize) -> Vec<[u32; 3]> {
+        let mut s = seed;
+        let mut rnd = move |m: u32| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 33) % m as u64) as u32
+        };
+        (0..count)
+            .map(|_| {
+                let a = rnd(n);
+                // Mostly near each other, so that edges are shared (and sometimes by 3+ triangles).
+                let mut near = || if rnd(50) == 0 { rnd(n + 2) } else { (a + rnd(5)) % n };
+                [a, near(), near()]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn rows_and_parallelograms_match_their_definitions() {
+        use std::collections::BTreeSet;
+        let mut found = 0;
+        for (seed, n, count) in [(1, 12, 40), (2, 50, 300), (3, 200, 900), (4, 7, 200), (5, 1, 3), (6, 30, 0)] {
+            let tris = random_triangles(seed, n, count);
+            let n = n as usize;
+            let adj = Adjacency::new(n, &tris);
+            let ok = |x: u32| (x as usize) < n;
+            let mut rows = vec![BTreeSet::new(); n];
+            for t in &tris {
+                for e in 0..3 {
+                    let (a, b) = (t[e], t[(e + 1) % 3]);
+                    if a != b && ok(a) && ok(b) {
+                        rows[a as usize].insert(b);
+                        rows[b as usize].insert(a);
+                    }
+                }
+            }
+            let proper: Vec<[u32; 3]> = tris
+                .iter()
+                .copied()
+                .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| ok(x)))
+                .collect();
+            for v in 0..n {
+                let want: Vec<u32> = rows[v].iter().copied().collect();
+                let (row, below) = adj.row(v);
+                assert_eq!(row, &want[..], "seed {seed} vertex {v}");
+                assert_eq!(below, want.iter().filter(|&&x| (x as usize) < v).count());
+                // Parallelograms: triangles (v, a, b) with v largest, and (a, b, c) across ab, c < v.
+                let mut par = BTreeSet::new();
+                for t in proper.iter().filter(|t| t.iter().all(|&x| x as usize <= v) && t.contains(&(v as u32))) {
+                    let (a, b) = {
+                        let o: Vec<u32> = t.iter().copied().filter(|&x| x as usize != v).collect();
+                        (o[0].min(o[1]), o[0].max(o[1]))
+                    };
+                    for u in &proper {
+                        let c = u[0] ^ u[1] ^ u[2] ^ a ^ b;
+                        if u.contains(&a) && u.contains(&b) && (c as usize) < v {
+                            par.insert([a, b, c]);
+                        }
+                    }
+                }
+                found += par.len();
+                let want: Vec<[u32; 3]> = par.into_iter().take(MAX_PARALLELOGRAMS).collect();
+                assert_eq!(adj.parallelograms(v), &want[..], "seed {seed} vertex {v}");
+            }
+        }
+        assert!(found > 500, "{found} parallelograms: the meshes share too few edges to test");
+    }
 
     #[test]
     fn welding_joins_the_neighbourhoods_of_copies() {

@@ -123,6 +123,9 @@ impl Ranks {
     }
 }
 
+/// Slots [`Open::newest`] walks back over before it asks the ranks.
+const WALK_BACK: usize = 48;
+
 /// No slot.
 const NONE: u32 = u32::MAX;
 
@@ -160,6 +163,21 @@ impl Open {
             self.link.push(self.head[v]);
             self.head[v] = 2 * slot + end as u32;
         }
+    }
+
+    /// The live slot with `k` live slots after it (`k` below the live count): found by walking back
+    /// from the newest slot when it is near the end, as it usually is, else through the ranks.
+    fn newest(&self, k: u32) -> usize {
+        let mut left = k;
+        for (i, &live) in self.live.iter().enumerate().rev().take(WALK_BACK) {
+            if live {
+                if left == 0 {
+                    return i;
+                }
+                left -= 1;
+            }
+        }
+        self.ranks.select(self.count - 1 - k)
     }
 
     fn close(&mut self, slot: usize) {
@@ -433,7 +451,8 @@ pub fn code_triangles<B: BitIo>(
             if rank < 0 || rank >= st.open.count as i64 {
                 return Err(format!("triangle {t}: open edge {rank} of {}", st.open.count));
             }
-            let slot = st.open.ranks.select(rank as u32);
+            let slot =
+                if fc { st.open.ranks.select(rank as u32) } else { st.open.newest(st.open.count - 1 - rank as u32) };
             st.last_from_cursor = fc;
             if far {
                 st.cursor = Some(slot);
@@ -572,6 +591,32 @@ mod tests {
             if !alive.is_empty() {
                 let k = rnd(alive.len() as u64) as usize;
                 assert_eq!(r.select(k as u32), alive[k]);
+            }
+        }
+    }
+
+    #[test]
+    fn newest_matches_the_ranks() {
+        let mut s = 3u64;
+        let mut rnd = move |m: u64| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 33) % m
+        };
+        let mut open = Open::new(4);
+        for step in 0..2000 {
+            // Mostly recent edges closed, sometimes old ones: both ends of the walk back are met.
+            let len = open.edge.len();
+            if len > 0 && rnd(2) == 0 {
+                let back = if rnd(10) == 0 { rnd(len as u64) } else { rnd(8.min(len as u64)) } as usize;
+                let slot = len - 1 - back;
+                if open.live[slot] {
+                    open.close(slot);
+                }
+            } else {
+                open.open([rnd(4) as u32, rnd(4) as u32]);
+            }
+            for k in 0..open.count {
+                assert_eq!(open.newest(k), open.ranks.select(open.count - 1 - k), "step {step}, k {k}");
             }
         }
     }
