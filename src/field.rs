@@ -7,7 +7,7 @@
 use crate::intcoder::IntModel;
 #[cfg(test)]
 use crate::kernels::trilerp;
-use crate::kernels::{local_coords, CellGeom, FRAC_ONE};
+use crate::kernels::{local_coords, CellEdges, CellGeom, FRAC_ONE};
 use crate::octree::{root_cell, MAX_VECTOR};
 use crate::rangecoder::BitIo;
 
@@ -34,28 +34,6 @@ pub struct Field {
     cells: Vec<CellEdges>,
 }
 
-/// A cell's corners arranged for interpolation: for the x-edges (y,z) = (0,0), (1,0), (0,1), (1,1),
-/// `lo[edge]` holds the corner at x = 0 and `d[edge]` the corner at x = 1 minus it, one lane per
-/// axis and a zero fourth lane (so that each edge is one vector of four).
-#[derive(Clone, Copy, Debug)]
-struct CellEdges {
-    lo: [[i32; 4]; 4],
-    d: [[i32; 4]; 4],
-}
-
-/// `lerp` with `b - a` given, lane by lane: `a + ((d * u + 128) >> 8)`, the same integers as
-/// [`crate::kernels::lerp`] (`|d| < 2^23` and `u <= 256`, so the product fits in 32 bits; written
-/// as a wrapping product, which the compiler turns into vector multiplies on every x86-64).
-#[inline(always)]
-fn lerp4(a: [i32; 4], d: [i32; 4], u: i32) -> [i32; 4] {
-    std::array::from_fn(|i| a[i] + ((d[i].wrapping_mul(u) + (FRAC_ONE / 2)) >> crate::kernels::FRAC_BITS))
-}
-
-#[inline(always)]
-fn sub4(a: [i32; 4], b: [i32; 4]) -> [i32; 4] {
-    std::array::from_fn(|i| a[i] - b[i])
-}
-
 fn shape(prev: &[[i32; 3]], level: u32) -> (CellGeom, u32) {
     let root = root_cell(prev);
     (root, (level - 1).min(root.h))
@@ -66,19 +44,7 @@ impl Field {
         let mut f = Field { l, root, nodes, cells: Vec::new() };
         if !f.nodes.is_empty() {
             let m = f.m();
-            f.cells = (0..m * m * m)
-                .map(|c| {
-                    let corners = f.corners([c % m, (c / m) % m, c / (m * m)]);
-                    let mut e = CellEdges { lo: [[0; 4]; 4], d: [[0; 4]; 4] };
-                    for j in 0..4 {
-                        for a in 0..3 {
-                            e.lo[j][a] = corners[2 * j][a];
-                            e.d[j][a] = corners[2 * j + 1][a] - corners[2 * j][a];
-                        }
-                    }
-                    e
-                })
-                .collect();
+            f.cells = (0..m * m * m).map(|c| CellEdges::new(&f.corners([c % m, (c / m) % m, c / (m * m)]))).collect();
         }
         f
     }
@@ -119,12 +85,7 @@ impl Field {
     pub fn motion(&self, p: [i32; 3]) -> [i32; 3] {
         let (c, u) = self.locate(p);
         let m = self.m();
-        let e = &self.cells[(c[2] * m + c[1]) * m + c[0]];
-        let x: [[i32; 4]; 4] = std::array::from_fn(|j| lerp4(e.lo[j], e.d[j], u[0]));
-        let f0 = lerp4(x[0], sub4(x[1], x[0]), u[1]);
-        let f1 = lerp4(x[2], sub4(x[3], x[2]), u[1]);
-        let out = lerp4(f0, sub4(f1, f0), u[2]);
-        [out[0], out[1], out[2]]
+        self.cells[(c[2] * m + c[1]) * m + c[0]].at(u)
     }
 
     /// The reference form of [`Field::motion`]: [`trilerp`] of the gathered corners.

@@ -15,7 +15,7 @@
 use crate::backend::Backend;
 use crate::intcoder::IntModel;
 use crate::kernels::fit_accumulate::solve;
-use crate::kernels::{local_coords, trilerp, CellGeom};
+use crate::kernels::{local_coords, CellEdges, CellGeom};
 use crate::lattice::round_div;
 use crate::rangecoder::{BitIo, Prob};
 
@@ -91,27 +91,28 @@ pub fn root_cell(prev: &[[i32; 3]]) -> CellGeom {
 }
 
 /// Splits `cell`'s vertices (`order[start..start+len]`) into its non-empty octants, appending their
-/// vertex lists to `next_order` and the child cells to `next_cells`.
+/// vertex lists to `next_order` and the child cells to `next_cells`. `octants` is scratch space.
 fn split_cell(
     cell: &CellGeom,
     order: &[u32],
     prev: &[[i32; 3]],
     next_order: &mut Vec<u32>,
     next_cells: &mut Vec<CellGeom>,
+    octants: &mut Vec<u8>,
 ) {
     let h = cell.h - 1;
     let verts = &order[cell.start as usize..(cell.start + cell.len) as usize];
-    let octant = |vi: u32| -> usize {
+    // Each vertex's octant, once (the positions are a gather from the whole frame).
+    octants.clear();
+    let mut count = [0u32; 8];
+    for &vi in verts {
         let p = prev[vi as usize];
         let mut k = 0;
         for a in 0..3 {
             k |= ((((p[a] - cell.origin[a]) >> h) & 1) as usize) << a;
         }
-        k
-    };
-    let mut count = [0u32; 8];
-    for &vi in verts {
-        count[octant(vi)] += 1;
+        count[k] += 1;
+        octants.push(k as u8);
     }
     let base = next_order.len();
     let mut offs = [0usize; 8];
@@ -122,10 +123,9 @@ fn split_cell(
     }
     next_order.resize(acc, 0);
     let mut fill = offs;
-    for &vi in verts {
-        let k = octant(vi);
-        next_order[fill[k]] = vi;
-        fill[k] += 1;
+    for (&vi, &k) in verts.iter().zip(octants.iter()) {
+        next_order[fill[k as usize]] = vi;
+        fill[k as usize] += 1;
     }
     for k in 0..8 {
         if count[k] > 0 {
@@ -184,6 +184,7 @@ pub fn code_octree<B: BitIo>(
     let mut cells = vec![root_cell(prev)];
     let mut order: Vec<u32> = (0..n as u32).collect();
     let mut depth = 0u32;
+    let mut octants = Vec::new();
     while !cells.is_empty() {
         stats.depth = depth;
         stats.cells += cells.len() as u32;
@@ -225,7 +226,7 @@ pub fn code_octree<B: BitIo>(
                 io.bit(&mut models.split[ctx], d.split)
             };
             if split {
-                split_cell(cell, &order, prev, &mut next_order, &mut next_cells);
+                split_cell(cell, &order, prev, &mut next_order, &mut next_cells, &mut octants);
                 continue;
             }
             stats.leaves += 1;
@@ -250,9 +251,10 @@ pub fn code_octree<B: BitIo>(
             let m = q.map(|c| c.map(|x| x * vec_step));
             let residual = io.bit(&mut models.resid_flag[(!splittable) as usize], d.residual);
             stats.residual_leaves += residual as u32;
+            let edges = CellEdges::new(&m);
             for &vi in &order[cell.start as usize..(cell.start + cell.len) as usize] {
                 let p = prev[vi as usize];
-                let mv = trilerp(&m, local_coords(p, cell));
+                let mv = edges.at(local_coords(p, cell));
                 let mut r = [p[0] + mv[0], p[1] + mv[1], p[2] + mv[2]];
                 if residual {
                     for a in 0..3 {

@@ -60,8 +60,90 @@ pub fn trilerp(m: &[[i32; 3]; 8], u: [i32; 3]) -> [i32; 3] {
     out
 }
 
+/// A cell's 8 corner vectors as its four x-edges (`j = y | z<<1`): each edge's start (the corner at
+/// x = 0) and its difference (the corner at x = 1 minus it), with the three axes as lanes of four
+/// (the fourth zero), so that each edge is one vector. [`CellEdges::at`] is [`trilerp`] with the
+/// x-differences computed once per cell, and in vector form.
+#[derive(Clone, Copy, Debug)]
+pub struct CellEdges {
+    lo: [[i32; 4]; 4],
+    d: [[i32; 4]; 4],
+}
+
+impl CellEdges {
+    /// The edges of corners `m` (every `|m[k][a]| <= 2^22`, as [`trilerp`] needs).
+    #[inline]
+    pub fn new(m: &[[i32; 3]; 8]) -> CellEdges {
+        let mut e = CellEdges { lo: [[0; 4]; 4], d: [[0; 4]; 4] };
+        for j in 0..4 {
+            for a in 0..3 {
+                e.lo[j][a] = m[2 * j][a];
+                e.d[j][a] = m[2 * j + 1][a] - m[2 * j][a];
+            }
+        }
+        e
+    }
+
+    /// [`trilerp`] of the corners at local coordinates `u`: the same integers.
+    #[inline(always)]
+    pub fn at(&self, u: [i32; 3]) -> [i32; 3] {
+        let x: [[i32; 4]; 4] = std::array::from_fn(|j| lerp4(self.lo[j], self.d[j], u[0]));
+        let f0 = lerp4(x[0], sub4(x[1], x[0]), u[1]);
+        let f1 = lerp4(x[2], sub4(x[3], x[2]), u[1]);
+        let out = lerp4(f0, sub4(f1, f0), u[2]);
+        [out[0], out[1], out[2]]
+    }
+}
+
+/// `lerp` with `b - a` given, lane by lane: `a + ((d * u + 128) >> 8)`, the same integers as
+/// [`lerp`] (`|d| < 2^23` and `u <= 256`, so the product fits in 32 bits; written as a wrapping
+/// product, which the compiler turns into vector multiplies on every x86-64).
+#[inline(always)]
+fn lerp4(a: [i32; 4], d: [i32; 4], u: i32) -> [i32; 4] {
+    std::array::from_fn(|i| a[i] + ((d[i].wrapping_mul(u) + (FRAC_ONE / 2)) >> FRAC_BITS))
+}
+
+#[inline(always)]
+fn sub4(a: [i32; 4], b: [i32; 4]) -> [i32; 4] {
+    std::array::from_fn(|i| a[i] - b[i])
+}
+
 /// Local coordinates of vertex `p` in `cell`.
 #[inline]
 pub fn local_coords(p: [i32; 3], cell: &CellGeom) -> [i32; 3] {
     [frac8(p[0] - cell.origin[0], cell.h), frac8(p[1] - cell.origin[1], cell.h), frac8(p[2] - cell.origin[2], cell.h)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cell_edges_are_trilerp() {
+        let mut s = 11u64;
+        let mut rnd = move |m: i64| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 20) % m as u64) as i64
+        };
+        let lim = 1i64 << 22;
+        for i in 0..5000 {
+            // Corners anywhere in range, or at its ends (the largest differences).
+            let m: [[i32; 3]; 8] = std::array::from_fn(|_| {
+                std::array::from_fn(|_| match i % 3 {
+                    0 => (rnd(2 * lim + 1) - lim) as i32,
+                    1 => {
+                        if rnd(2) == 0 {
+                            lim as i32
+                        } else {
+                            -lim as i32
+                        }
+                    }
+                    _ => (rnd(21) - 10) as i32,
+                })
+            });
+            let u: [i32; 3] =
+                std::array::from_fn(|_| if rnd(4) == 0 { [0, 255][rnd(2) as usize] } else { rnd(256) as i32 });
+            assert_eq!(CellEdges::new(&m).at(u), trilerp(&m, u), "corners {m:?} at {u:?}");
+        }
+    }
 }
