@@ -66,19 +66,19 @@ impl Default for Models {
     }
 }
 
-/// A Fenwick tree of 0/1 counts that grows at the end: ranks among the live open edges.
+/// A Fenwick tree of counts that grows at the end.
 #[derive(Default)]
-struct Ranks {
+struct Fenwick {
     tree: Vec<u32>,
 }
 
-impl Ranks {
-    /// Appends a live slot (its index is the old length).
-    fn push(&mut self) {
-        // 1-based index i; the new node covers (i - lowbit(i), i]: the slot itself plus the nodes it spans.
+impl Fenwick {
+    /// Appends an entry of count `value`.
+    fn push(&mut self, value: u32) {
+        // 1-based index i; the new node covers (i - lowbit(i), i]: the entry itself plus the nodes it spans.
         let i = self.tree.len() + 1;
         let low = i & i.wrapping_neg();
-        let mut sum = 1u32;
+        let mut sum = value;
         let mut j = i - 1;
         while j > i - low {
             sum += self.tree[j - 1];
@@ -87,17 +87,17 @@ impl Ranks {
         self.tree.push(sum);
     }
 
-    fn remove(&mut self, slot: usize) {
-        let mut i = slot + 1;
+    fn add(&mut self, entry: usize, delta: i32) {
+        let mut i = entry + 1;
         while i <= self.tree.len() {
-            self.tree[i - 1] -= 1;
+            self.tree[i - 1] = self.tree[i - 1].wrapping_add(delta as u32);
             i += i & i.wrapping_neg();
         }
     }
 
-    /// Live slots below `slot`.
-    fn rank(&self, slot: usize) -> u32 {
-        let mut i = slot.min(self.tree.len());
+    /// The sum of the entries below `entry`.
+    fn prefix(&self, entry: usize) -> u32 {
+        let mut i = entry.min(self.tree.len());
         let mut s = 0;
         while i > 0 {
             s += self.tree[i - 1];
@@ -106,25 +106,117 @@ impl Ranks {
         s
     }
 
-    /// The live slot with `rank` live slots below it (`rank` below the live count).
-    fn select(&self, mut rank: u32) -> usize {
+    /// The entry where the running sum passes `rank` (`rank` below the total), and the sum of the
+    /// entries below it.
+    fn select(&self, rank: u32) -> (usize, u32) {
         let n = self.tree.len();
-        let mut pos = 0usize;
+        let (mut pos, mut left) = (0usize, rank);
         let mut step = if n == 0 { 0 } else { 1usize << (usize::BITS - 1 - n.leading_zeros()) };
         while step > 0 {
             let next = pos + step;
-            if next <= n && self.tree[next - 1] <= rank {
+            if next <= n && self.tree[next - 1] <= left {
                 pos = next;
-                rank -= self.tree[next - 1];
+                left -= self.tree[next - 1];
             }
             step >>= 1;
         }
-        pos
+        (pos, rank - left)
     }
 }
 
-/// Slots [`Open::newest`] walks back over before it asks the ranks.
-const WALK_BACK: usize = 48;
+/// Words of live bits per block of [`Ranks`].
+const BLOCK_WORDS: usize = 16;
+
+/// Ranks among the live open edges: one bit per slot, and a Fenwick tree of the live counts of
+/// blocks of `64 * BLOCK_WORDS` slots. Opening and closing a slot cost a bit and (for a close) a
+/// walk up a tree as many times smaller; ranks near the newest slot are a few popcounts.
+#[derive(Default)]
+struct Ranks {
+    words: Vec<u64>,
+    len: usize,
+    blocks: Fenwick,
+}
+
+/// The position of the `r`-th set bit of `w` (from the lowest; `r` below its popcount).
+#[inline]
+fn select_bit(mut w: u64, r: u32) -> usize {
+    for _ in 0..r {
+        w &= w - 1;
+    }
+    w.trailing_zeros() as usize
+}
+
+impl Ranks {
+    /// Appends a live slot (its index is the old length).
+    fn push(&mut self) {
+        let (w, b) = (self.len / 64, self.len % 64);
+        if b == 0 {
+            self.words.push(0);
+            if w % BLOCK_WORDS == 0 {
+                self.blocks.push(0);
+            }
+        }
+        self.words[w] |= 1 << b;
+        self.blocks.add(w / BLOCK_WORDS, 1);
+        self.len += 1;
+    }
+
+    fn is_live(&self, slot: usize) -> bool {
+        (self.words[slot / 64] >> (slot % 64)) & 1 == 1
+    }
+
+    fn remove(&mut self, slot: usize) {
+        self.words[slot / 64] &= !(1 << (slot % 64));
+        self.blocks.add(slot / 64 / BLOCK_WORDS, -1);
+    }
+
+    /// Live slots below `slot`.
+    fn rank(&self, slot: usize) -> u32 {
+        let slot = slot.min(self.len);
+        let w = slot / 64;
+        let first = w - w % BLOCK_WORDS;
+        let mut s = self.blocks.prefix(w / BLOCK_WORDS);
+        for &x in &self.words[first..w] {
+            s += x.count_ones();
+        }
+        if !slot.is_multiple_of(64) {
+            s += (self.words[w] & ((1u64 << (slot % 64)) - 1)).count_ones();
+        }
+        s
+    }
+
+    /// The live slot with `rank` live slots below it (`rank` below the live count).
+    fn select(&self, rank: u32) -> usize {
+        let (block, below) = self.blocks.select(rank);
+        let mut left = rank - below;
+        let first = block * BLOCK_WORDS;
+        for (i, &x) in self.words[first..].iter().enumerate() {
+            let c = x.count_ones();
+            if left < c {
+                return (first + i) * 64 + select_bit(x, left);
+            }
+            left -= c;
+        }
+        unreachable!("rank {rank} beyond the live slots")
+    }
+
+    /// The live slot with `k` live slots after it (`k` below the live count): the words walked
+    /// back from the newest when it is near the end, as it usually is, else [`Ranks::select`].
+    fn newest(&self, k: u32, count: u32) -> usize {
+        let mut left = k;
+        for (i, &x) in self.words.iter().enumerate().rev().take(WALK_BACK_WORDS) {
+            let c = x.count_ones();
+            if left < c {
+                return i * 64 + select_bit(x, c - 1 - left);
+            }
+            left -= c;
+        }
+        self.select(count - 1 - k)
+    }
+}
+
+/// Words of live bits [`Ranks::newest`] walks back over before it asks the blocks.
+const WALK_BACK_WORDS: usize = 8;
 
 /// No slot.
 const NONE: u32 = u32::MAX;
@@ -133,7 +225,6 @@ const NONE: u32 = u32::MAX;
 #[derive(Default)]
 struct Open {
     edge: Vec<[u32; 2]>,
-    live: Vec<bool>,
     ranks: Ranks,
     count: u32,
     /// Per vertex, the newest node of its list of open edges; node `2 * slot + end` is slot's
@@ -151,7 +242,6 @@ impl Open {
     fn open(&mut self, e: [u32; 2]) {
         let slot = self.edge.len() as u32;
         self.edge.push(e);
-        self.live.push(true);
         self.ranks.push();
         self.count += 1;
         for end in 0..2 {
@@ -165,24 +255,13 @@ impl Open {
         }
     }
 
-    /// The live slot with `k` live slots after it (`k` below the live count): found by walking back
-    /// from the newest slot when it is near the end, as it usually is, else through the ranks.
+    /// The live slot with `k` live slots after it (`k` below the live count).
     fn newest(&self, k: u32) -> usize {
-        let mut left = k;
-        for (i, &live) in self.live.iter().enumerate().rev().take(WALK_BACK) {
-            if live {
-                if left == 0 {
-                    return i;
-                }
-                left -= 1;
-            }
-        }
-        self.ranks.select(self.count - 1 - k)
+        self.ranks.newest(k, self.count)
     }
 
     fn close(&mut self, slot: usize) {
-        debug_assert!(self.live[slot]);
-        self.live[slot] = false;
+        debug_assert!(self.ranks.is_live(slot));
         self.ranks.remove(slot);
         self.count -= 1;
     }
@@ -271,7 +350,7 @@ impl Walk {
         while self.node != NONE {
             let next = open.link[self.node as usize];
             let slot = self.node / 2;
-            if open.live[slot as usize] {
+            if open.ranks.is_live(slot as usize) {
                 self.prev = self.node;
                 self.node = next;
                 return Some(slot);
@@ -498,7 +577,7 @@ pub fn code_triangles<B: BitIo>(
         for (r, c) in closed.iter_mut().enumerate() {
             let e = [tri[r], tri[(r + 1) % 3]];
             let slot = match hit_slot {
-                Some(s) if st.open.edge[s] == e && st.open.live[s] => Some(s),
+                Some(s) if st.open.edge[s] == e && st.open.ranks.is_live(s) => Some(s),
                 _ => st.open.find(e),
             };
             if let Some(s) = slot {
@@ -574,7 +653,7 @@ mod tests {
         };
         let mut r = Ranks::default();
         let mut live: Vec<bool> = Vec::new();
-        for _ in 0..3000 {
+        for _ in 0..6000 {
             if live.is_empty() || rnd(3) > 0 {
                 r.push();
                 live.push(true);
@@ -609,7 +688,7 @@ mod tests {
             if len > 0 && rnd(2) == 0 {
                 let back = if rnd(10) == 0 { rnd(len as u64) } else { rnd(8.min(len as u64)) } as usize;
                 let slot = len - 1 - back;
-                if open.live[slot] {
+                if open.ranks.is_live(slot) {
                     open.close(slot);
                 }
             } else {
