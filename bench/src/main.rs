@@ -275,17 +275,27 @@ fn make_row(seq: &str, system: &str, is_hymesh: bool, anim: &Animation, pct: f64
     }
 }
 
-/// Decodes are timed as the best of this many runs (decoding is short, so one run is noisy).
+/// Decodes are timed as the best of at least this many runs (decoding is short, so one run is noisy)...
 pub const DECODE_RUNS: usize = 5;
+/// ... and of as many more as fill this many seconds (at most `DECODE_MAX_RUNS`), so that a burst of
+/// other work on a shared machine cannot cover every run of a short decode.
+pub const DECODE_MIN_S: f64 = 0.3;
+pub const DECODE_MAX_RUNS: usize = 500;
 
-/// Runs `f` `runs` times; returns its last result and the shortest time.
+/// Runs `f` at least `runs` times and until `DECODE_MIN_S` seconds have been timed (at most
+/// `DECODE_MAX_RUNS` times); returns its last result and the shortest time.
 fn best_of<T>(runs: usize, mut f: impl FnMut() -> Result<T, String>) -> Result<(T, f64), String> {
     let mut best = f64::INFINITY;
+    let mut total = 0.0;
     let mut out = None;
-    for _ in 0..runs.max(1) {
+    let mut done = 0;
+    while done < runs.max(1) || (total < DECODE_MIN_S && done < DECODE_MAX_RUNS) {
         let t = Instant::now();
         let r = f()?;
-        best = best.min(t.elapsed().as_secs_f64());
+        let s = t.elapsed().as_secs_f64();
+        best = best.min(s);
+        total += s;
+        done += 1;
         out = Some(r);
     }
     Ok((out.expect("at least one run"), best))

@@ -272,12 +272,14 @@ pub fn markdown(res: &Results) -> String {
         s,
         "- Throughput is vertex-frames per second over the whole sequence. Encoding is one timed run: hymesh \
            uses all cores, the grid peers and Draco one core. Decoding is on one core for every system, the best \
-           of {} timed runs for hymesh (opening the stream, triangle list included, and every frame; the speed of \
+           of at least {} timed runs (and of as many more as fill {} s, at most {}) for hymesh (opening the stream, triangle list included, and every frame; the speed of \
            the frames alone, once the stream is open, is given beside it in the summary above: the rate of \
            playback) and the grid peers, one run for Draco (DracoPy's encode / decode calls from Python). Decode throughput is also given \
            against the memory-bandwidth bound of writing 12 bytes per vertex: this run measured memcpy at {:.2} GB/s \
            (best of 8 copies of 256 MiB), a bound of {} M vertex-frames/s.\n",
         crate::DECODE_RUNS,
+        crate::DECODE_MIN_S,
+        crate::DECODE_MAX_RUNS,
         m.memcpy_bytes_per_s / 1e9,
         mvfs(bound)
     );
