@@ -301,6 +301,26 @@ fn best_of<T>(runs: usize, mut f: impl FnMut() -> Result<T, String>) -> Result<(
     Ok((out.expect("at least one run"), best))
 }
 
+/// hymesh's decode of `bytes`, timed whole (opening the stream, then every frame) and the frames
+/// alone, once the stream is open: the decoded animation and the best time of each.
+fn time_hymesh_decode(bytes: &[u8]) -> Result<(Animation, f64, f64), String> {
+    let mut frames_s = f64::INFINITY;
+    let (decoded, decode_s) = best_of(DECODE_RUNS, || {
+        let mut d = Decoder::new(bytes.to_vec()).map_err(|e| e.to_string())?;
+        let t = Instant::now();
+        let a = d.decode_all().map_err(|e| e.to_string())?;
+        frames_s = frames_s.min(t.elapsed().as_secs_f64());
+        Ok(a)
+    })?;
+    Ok((decoded, decode_s, frames_s))
+}
+
+/// A stream kept to time its decode a second time, after the sequence's other thresholds.
+enum Retime {
+    Hymesh(Vec<u8>),
+    Grid(GridCodec, Vec<u8>),
+}
+
 fn run_hymesh(anim: &Animation, pct: f64, mode: Mode, device: Device) -> Result<(Measure, hymesh::Encoded), String> {
     let mut opts = EncodeOptions::new(Threshold::Percent(pct));
     opts.mode = mode;
@@ -308,15 +328,7 @@ fn run_hymesh(anim: &Animation, pct: f64, mode: Mode, device: Device) -> Result<
     let t0 = Instant::now();
     let enc = Encoder::new(opts).encode(anim).map_err(|e| e.to_string())?;
     let encode_s = t0.elapsed().as_secs_f64();
-    // Timed whole (opening the stream, then every frame) and the frames alone, the best of each.
-    let mut frames_s = f64::INFINITY;
-    let (decoded, decode_s) = best_of(DECODE_RUNS, || {
-        let mut d = Decoder::new(enc.bytes.clone()).map_err(|e| e.to_string())?;
-        let t = Instant::now();
-        let a = d.decode_all().map_err(|e| e.to_string())?;
-        frames_s = frames_s.min(t.elapsed().as_secs_f64());
-        Ok(a)
-    })?;
+    let (decoded, decode_s, frames_s) = time_hymesh_decode(&enc.bytes)?;
     let mut note = format!("device {}", enc.stats.device);
     let violation = decoded.triangles != anim.triangles;
     if violation {
@@ -326,7 +338,7 @@ fn run_hymesh(anim: &Animation, pct: f64, mode: Mode, device: Device) -> Result<
     Ok((Measure { bytes: enc.bytes.len(), encode_s, decode_s, decode_frames_s, decoded, note, violation }, enc))
 }
 
-fn run_grid(anim: &Animation, grid: &Grid, codec: GridCodec) -> Result<Measure, String> {
+fn run_grid(anim: &Animation, grid: &Grid, codec: GridCodec) -> Result<(Measure, Vec<u8>), String> {
     let t0 = Instant::now();
     let bytes = grid_encode(codec, grid, &anim.triangles, &anim.frames);
     let encode_s = t0.elapsed().as_secs_f64();
@@ -334,7 +346,7 @@ fn run_grid(anim: &Animation, grid: &Grid, codec: GridCodec) -> Result<Measure, 
     let violation = !same_triangles(&anim.triangles, &dec.triangles);
     let note = if violation { "decoded triangle list differs".into() } else { String::new() };
     let decoded = Animation { triangles: dec.triangles, frames: dec.frames, frame_rate: None, start_frame: None };
-    Ok(Measure { bytes: bytes.len(), encode_s, decode_s, decode_frames_s: None, decoded, note, violation })
+    Ok((Measure { bytes: bytes.len(), encode_s, decode_s, decode_frames_s: None, decoded, note, violation }, bytes))
 }
 
 fn write_raw(path: &Path, anim: &Animation) -> std::io::Result<()> {
@@ -524,6 +536,7 @@ fn real_main() -> Result<(), String> {
         if !cli.no_draco {
             write_raw(&raw, &anim).map_err(|e| format!("{}: {e}", raw.display()))?;
         }
+        let mut retime: Vec<(usize, Retime)> = Vec::new();
         for pct in thresholds(&name, cli.quick) {
             let t = Threshold::Percent(pct).resolve(&anim).map_err(|e| e.to_string())?;
             for mode in [Mode::Best, Mode::Hybrid, Mode::Octree, Mode::Delta] {
@@ -560,13 +573,15 @@ fn real_main() -> Result<(), String> {
                     });
                 }
                 log_row(pct, &row);
+                retime.push((rows.len(), Retime::Hymesh(enc.bytes)));
                 rows.push(row);
             }
             let grid = Grid::for_bound(&anim.frames, t)
                 .ok_or_else(|| format!("{name}: T={t} too small for a float32 grid"))?;
             let mut peer_rows = Vec::new();
             for codec in [GridCodec::Zstd, GridCodec::Meshopt] {
-                let m = run_grid(&anim, &grid, codec)?;
+                let (m, bytes) = run_grid(&anim, &grid, codec)?;
+                retime.push((rows.len() + peer_rows.len(), Retime::Grid(codec, bytes)));
                 peer_rows.push(make_row(&name, codec.name(), false, &anim, pct, t, &m));
             }
             if !cli.no_draco {
@@ -581,6 +596,27 @@ fn real_main() -> Result<(), String> {
             }
         }
         let _ = std::fs::remove_file(&raw);
+        // Every decode of the sequence timed again, minutes after the first time: a burst of other
+        // work on a shared machine rarely covers both.
+        eprintln!("hymesh-bench: {name}: timing the decodes again");
+        let vf = (v * fc) as f64;
+        for (i, what) in retime {
+            let row = &mut rows[i];
+            match what {
+                Retime::Hymesh(bytes) => {
+                    let (_, whole, frames) = time_hymesh_decode(&bytes)?;
+                    let frames = row.decode_frames_s.map_or(frames, |f| f.min(frames));
+                    row.decode_frames_s = Some(frames);
+                    row.decode_frames_vfps = Some(vf / frames);
+                    row.decode_s = row.decode_s.min(whole);
+                }
+                Retime::Grid(codec, bytes) => {
+                    let (_, s) = best_of(DECODE_RUNS, || grid_decode(codec, &bytes))?;
+                    row.decode_s = row.decode_s.min(s);
+                }
+            }
+            row.decode_vfps = vf / row.decode_s;
+        }
     }
     let meta = Meta {
         command: cli.command_line.clone().unwrap_or_else(|| std::env::args().collect::<Vec<_>>().join(" ")),

@@ -274,7 +274,8 @@ pub fn markdown(res: &Results) -> String {
            uses all cores, the grid peers and Draco one core. Decoding is on one core for every system, the best \
            of at least {} timed runs (and of as many more as fill {} s, at most {}) for hymesh (opening the stream, triangle list included, and every frame; the speed of \
            the frames alone, once the stream is open, is given beside it in the summary above: the rate of \
-           playback) and the grid peers, one run for Draco (DracoPy's encode / decode calls from Python). Decode throughput is also given \
+           playback) and the grid peers, taken twice (right after the encode, and again once every threshold of \
+           the sequence is done, so that a burst of other work on a shared machine rarely covers both), one run for Draco (DracoPy's encode / decode calls from Python). Decode throughput is also given \
            against the memory-bandwidth bound of writing 12 bytes per vertex: this run measured memcpy at {:.2} GB/s \
            (best of 8 copies of 256 MiB), a bound of {} M vertex-frames/s.\n",
         crate::DECODE_RUNS,
