@@ -128,8 +128,8 @@ impl Fenwick {
 const BLOCK_WORDS: usize = 16;
 
 /// Ranks among the live open edges: one bit per slot, and a Fenwick tree of the live counts of
-/// blocks of `64 * BLOCK_WORDS` slots. Opening and closing a slot cost a bit and (for a close) a
-/// walk up a tree as many times smaller; ranks near the newest slot are a few popcounts.
+/// blocks of `64 * BLOCK_WORDS` slots. Opening and closing a slot cost a bit and a walk up a tree
+/// that many times smaller than one over the slots; ranks near the newest slot are a few popcounts.
 #[derive(Default)]
 struct Ranks {
     words: Vec<u64>,
