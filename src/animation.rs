@@ -203,21 +203,34 @@ impl<T, I: Iterator<Item = (usize, T)> + Clone> Pairs<T> for IterPairs<I> {
 /// Most parallelograms kept per vertex (the first in sorted order). Part of the format.
 pub const MAX_PARALLELOGRAMS: usize = 8;
 
+/// Rows of edges up to this long are searched whole when finding parallelograms.
+const SHORT_ROW: usize = 16;
+
 /// Per vertex, its parallelograms (see [`Adjacency::parallelograms`]) in compressed rows, found
 /// through the triangles' edges grouped by their lower end (counting sorts, [`csr`], no hashing):
 /// the result depends only on the triangle list.
 fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>) {
-    let (es, el) = csr(n, &EdgePairs { n, triangles });
+    let (es, mut el) = csr(n, &EdgePairs { n, triangles });
     // A triangle whose third corner `v` is its largest is `(v, p, q)` seen from its edge `{p, q}`;
-    // the other triangles on that edge, `(p, q, c)` with `c < v`, are in the same row.
+    // the other triangles on that edge, `(p, q, c)` with `c < v`, are in the same row. A short row
+    // is searched whole for them; a long one (a fan's centre) is sorted first, so that each edge's
+    // triangles are side by side and the work stays near-linear in the row.
     let mut found: Vec<(u32, [u32; 3])> = Vec::new();
     for p in 0..n {
-        let row = &el[es[p] as usize..es[p + 1] as usize];
-        for &[q, v] in row {
-            if v > q {
-                for &[q2, c] in row {
-                    if q2 == q && c < v {
-                        found.push((v, [p as u32, q, c]));
+        let row = &mut el[es[p] as usize..es[p + 1] as usize];
+        let runs: &mut dyn Iterator<Item = &[[u32; 2]]> = if row.len() <= SHORT_ROW {
+            &mut std::iter::once(&*row)
+        } else {
+            row.sort_unstable();
+            &mut row.chunk_by(|x, y| x[0] == y[0])
+        };
+        for run in runs {
+            for &[q, v] in run {
+                if v > q {
+                    for &[q2, c] in run {
+                        if q2 == q && c < v {
+                            found.push((v, [p as u32, q, c]));
+                        }
                     }
                 }
             }
@@ -417,8 +430,12 @@ mod tests {
     fn rows_and_parallelograms_match_their_definitions() {
         use std::collections::BTreeSet;
         let mut found = 0;
-        for (seed, n, count) in [(1, 12, 40), (2, 50, 300), (3, 200, 900), (4, 7, 200), (5, 1, 3), (6, 30, 0)] {
-            let tris = random_triangles(seed, n, count);
+        // A fan and a double-sided fan around vertex 0, so that its rows are long.
+        let fan: Vec<[u32; 3]> = (1..60).map(|i| [0, i, i + 1]).chain((1..60).map(|i| [0, i + 1, i])).collect();
+        for (seed, n, count) in
+            [(1, 12, 40), (2, 50, 300), (3, 200, 900), (4, 7, 200), (5, 1, 3), (6, 30, 0), (0, 61, 0)]
+        {
+            let tris = if seed == 0 { fan.clone() } else { random_triangles(seed, n, count) };
             let n = n as usize;
             let adj = Adjacency::new(n, &tris);
             let ok = |x: u32| (x as usize) < n;
