@@ -213,23 +213,37 @@ fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>)
     let (es, mut el) = csr(n, &EdgePairs { n, triangles });
     // A triangle whose third corner `v` is its largest is `(v, p, q)` seen from its edge `{p, q}`;
     // the other triangles on that edge, `(p, q, c)` with `c < v`, are in the same row. A short row
-    // is searched whole for them; a long one (a fan's centre) is sorted first, so that each edge's
-    // triangles are side by side and the work stays near-linear in the row.
+    // is searched whole for them. A long one (a fan's centre, an edge shared by many triangles) is
+    // sorted first, so that each edge's triangles are side by side with their third corners
+    // ascending: the `c < v` are a prefix of them, and only its first `MAX_PARALLELOGRAMS` distinct
+    // ones can be kept (any later one sorts after them), so the work stays near-linear in the row.
     let mut found: Vec<(u32, [u32; 3])> = Vec::new();
     for p in 0..n {
         let row = &mut el[es[p] as usize..es[p + 1] as usize];
-        let runs: &mut dyn Iterator<Item = &[[u32; 2]]> = if row.len() <= SHORT_ROW {
-            &mut std::iter::once(&*row)
-        } else {
-            row.sort_unstable();
-            &mut row.chunk_by(|x, y| x[0] == y[0])
-        };
-        for run in runs {
-            for &[q, v] in run {
+        if row.len() <= SHORT_ROW {
+            for &[q, v] in &*row {
                 if v > q {
-                    for &[q2, c] in run {
+                    for &[q2, c] in &*row {
                         if q2 == q && c < v {
                             found.push((v, [p as u32, q, c]));
+                        }
+                    }
+                }
+            }
+            continue;
+        }
+        row.sort_unstable();
+        for run in row.chunk_by(|x, y| x[0] == y[0]) {
+            for &[q, v] in run {
+                if v > q {
+                    let mut kept = 0;
+                    for (i, &[_, c]) in run.iter().enumerate() {
+                        if c >= v || kept == MAX_PARALLELOGRAMS {
+                            break;
+                        }
+                        if i == 0 || run[i - 1][1] != c {
+                            found.push((v, [p as u32, q, c]));
+                            kept += 1;
                         }
                     }
                 }
@@ -430,12 +444,18 @@ mod tests {
     fn rows_and_parallelograms_match_their_definitions() {
         use std::collections::BTreeSet;
         let mut found = 0;
-        // A fan and a double-sided fan around vertex 0, so that its rows are long.
+        // A double-sided fan around vertex 0, so that its rows are long; and 40 triangles on the
+        // edge {0, 1} (with repeats), so that one edge has more parallelograms than are kept.
         let fan: Vec<[u32; 3]> = (1..60).map(|i| [0, i, i + 1]).chain((1..60).map(|i| [0, i + 1, i])).collect();
+        let book: Vec<[u32; 3]> = (0..40).map(|i| [0, 1, 2 + (i * 7) % 23]).collect();
         for (seed, n, count) in
-            [(1, 12, 40), (2, 50, 300), (3, 200, 900), (4, 7, 200), (5, 1, 3), (6, 30, 0), (0, 61, 0)]
+            [(1, 12, 40), (2, 50, 300), (3, 200, 900), (4, 7, 200), (5, 1, 3), (6, 30, 0), (0, 61, 0), (0, 25, 1)]
         {
-            let tris = if seed == 0 { fan.clone() } else { random_triangles(seed, n, count) };
+            let tris = match (seed, count) {
+                (0, 0) => fan.clone(),
+                (0, _) => book.clone(),
+                _ => random_triangles(seed, n, count),
+            };
             let n = n as usize;
             let adj = Adjacency::new(n, &tris);
             let ok = |x: u32| (x as usize) < n;
