@@ -425,11 +425,8 @@ mod tests {
 
     /// Random triangle lists over `n` vertices, with repeated, degenerate and out-of-range corners.
     fn random_triangles(seed: u64, n: u32, count: usize) -> Vec<[u32; 3]> {
-        let mut s = seed;
-        let mut rnd = move |m: u32| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 33) % m as u64) as u32
-        };
+        let mut lcg = crate::test_rng::lcg(seed);
+        let mut rnd = move |m: u32| lcg(m as u64) as u32;
         (0..count)
             .map(|_| {
                 let a = rnd(n);

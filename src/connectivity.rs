@@ -520,18 +520,22 @@ pub fn code_triangles<B: BitIo>(
                 _ => None,
             };
             let fc = from_cursor.is_some();
-            let (rank, far) = if let Some(c) = from_cursor {
+            // The edge's rank among the open edges, and (named from the newest) how many are newer.
+            let (rank, newer) = if let Some(c) = from_cursor {
                 let d = st.m.offset.code(io, wval as i32) as i64;
-                (c + d, true)
+                (c + d, None)
             } else {
                 let k = st.m.newer.code_unsigned(io, wval as u32) as i64;
-                (st.open.count as i64 - 1 - k, k >= FAR as i64)
+                (st.open.count as i64 - 1 - k, Some(k as u32))
             };
             if rank < 0 || rank >= st.open.count as i64 {
                 return Err(format!("triangle {t}: open edge {rank} of {}", st.open.count));
             }
-            let slot =
-                if fc { st.open.ranks.select(rank as u32) } else { st.open.newest(st.open.count - 1 - rank as u32) };
+            let far = newer.is_none_or(|k| k >= FAR);
+            let slot = match newer {
+                Some(k) => st.open.newest(k),
+                None => st.open.ranks.select(rank as u32),
+            };
             st.last_from_cursor = fc;
             if far {
                 st.cursor = Some(slot);
@@ -646,11 +650,7 @@ mod tests {
 
     #[test]
     fn ranks_match_a_plain_list() {
-        let mut s = 99u64;
-        let mut rnd = move |m: u64| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 33) % m
-        };
+        let mut rnd = crate::test_rng::lcg(99);
         let mut r = Ranks::default();
         let mut live: Vec<bool> = Vec::new();
         for _ in 0..6000 {
@@ -676,11 +676,7 @@ mod tests {
 
     #[test]
     fn newest_matches_the_ranks() {
-        let mut s = 3u64;
-        let mut rnd = move |m: u64| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (s >> 33) % m
-        };
+        let mut rnd = crate::test_rng::lcg(3);
         let mut open = Open::new(4);
         for step in 0..2000 {
             // Mostly recent edges closed, sometimes old ones: both ends of the walk back are met.

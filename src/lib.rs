@@ -47,6 +47,20 @@ mod predict;
 mod rangecoder;
 pub mod synthetic;
 
+/// Helpers shared by the unit tests.
+#[cfg(test)]
+pub(crate) mod test_rng {
+    /// A seeded 64-bit linear congruential generator (Knuth's MMIX constants): each call of the
+    /// returned closure with `m > 0` gives the next number in `0..m`.
+    pub fn lcg(seed: u64) -> impl FnMut(u64) -> u64 {
+        let mut s = seed;
+        move |m| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 33) % m
+        }
+    }
+}
+
 pub use animation::Animation;
 pub use backend::{Backend, CpuBackend, StageTimes};
 pub use container::{Damage, FrameEntry, FrameKind, Header, LostRange};

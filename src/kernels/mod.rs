@@ -120,11 +120,8 @@ mod tests {
 
     #[test]
     fn cell_edges_are_trilerp() {
-        let mut s = 11u64;
-        let mut rnd = move |m: i64| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 20) % m as u64) as i64
-        };
+        let mut lcg = crate::test_rng::lcg(11);
+        let mut rnd = move |m: i64| lcg(m as u64) as i64;
         let lim = 1i64 << 22;
         for i in 0..5000 {
             // Corners anywhere in range, or at its ends (the largest differences).
