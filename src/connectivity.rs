@@ -13,6 +13,8 @@
 //! the 32 most recently used vertices, or a signed difference from a reference vertex. All choices are
 //! adaptive bits, bit trees and integers (contexts in `Models`).
 
+use std::collections::HashMap;
+
 use crate::intcoder::{BitTree, IntModel};
 use crate::rangecoder::{BitIo, Prob};
 
@@ -221,6 +223,11 @@ const WALK_BACK_WORDS: usize = 8;
 /// No slot.
 const NONE: u32 = u32::MAX;
 
+/// Open edges [`Open::find`] walks past at one vertex before it keeps that vertex's edges in
+/// [`Open::by_edge`] instead (a vertex with many open edges at once: a fan in random order, many
+/// triangles on one edge or at one vertex). Not part of the format: both ways find the same slot.
+const HEAVY: u32 = 32;
+
 /// The open edges, by slot (the order they were opened).
 #[derive(Default)]
 struct Open {
@@ -232,11 +239,16 @@ struct Open {
     head: Vec<u32>,
     /// Per node, the next (older) node of the same vertex.
     link: Vec<u32>,
+    /// Per vertex: whether the open edges that start at it are also kept in `by_edge`.
+    heavy: Vec<bool>,
+    /// The heavy vertices' open edges: each directed edge's slots, oldest first (closed ones are
+    /// popped from the end when met).
+    by_edge: HashMap<[u32; 2], Vec<u32>>,
 }
 
 impl Open {
     fn new(vertex_count: usize) -> Open {
-        Open { head: vec![NONE; vertex_count], ..Default::default() }
+        Open { head: vec![NONE; vertex_count], heavy: vec![false; vertex_count], ..Default::default() }
     }
 
     fn open(&mut self, e: [u32; 2]) {
@@ -253,6 +265,16 @@ impl Open {
             self.link.push(self.head[v]);
             self.head[v] = 2 * slot + end as u32;
         }
+        if self.heavy[e[0] as usize] {
+            self.keep(e, slot);
+        }
+    }
+
+    /// Keeps `slot` of edge `e` (at a heavy vertex) in `by_edge`.
+    #[cold]
+    #[inline(never)]
+    fn keep(&mut self, e: [u32; 2], slot: u32) {
+        self.by_edge.entry(e).or_default().push(slot);
     }
 
     /// The live slot with `k` live slots after it (`k` below the live count).
@@ -266,15 +288,58 @@ impl Open {
         self.count -= 1;
     }
 
-    /// The newest live slot of edge `e`: from the open edges at its first end (a few).
+    /// The newest live slot of edge `e`: from the open edges at its first end (usually a few), or,
+    /// once that vertex has had more than [`HEAVY`] at once, from `by_edge`.
     fn find(&mut self, e: [u32; 2]) -> Option<usize> {
+        // The newest `HEAVY` are walked even at a heavy vertex: the usual case needs no lookup.
         let mut walk = Walk::new(self, e[0]);
+        let mut passed = 0;
         while let Some(s) = walk.next(self) {
             if self.edge[s as usize] == e {
                 return Some(s as usize);
             }
+            passed += 1;
+            if passed == HEAVY {
+                if !self.heavy[e[0] as usize] {
+                    self.make_heavy(e[0]);
+                }
+                return self.find_heavy(e);
+            }
         }
         None
+    }
+
+    /// `find` at a heavy vertex.
+    #[cold]
+    #[inline(never)]
+    fn find_heavy(&mut self, e: [u32; 2]) -> Option<usize> {
+        let slots = self.by_edge.get_mut(&e)?;
+        while let Some(&s) = slots.last() {
+            if self.ranks.is_live(s as usize) {
+                return Some(s as usize);
+            }
+            slots.pop();
+        }
+        self.by_edge.remove(&e);
+        None
+    }
+
+    /// Puts the open edges that start at `v` into `by_edge`, and every later one as it opens.
+    #[cold]
+    #[inline(never)]
+    fn make_heavy(&mut self, v: u32) {
+        let mut slots = vec![];
+        let mut walk = Walk::new(self, v);
+        while let Some(s) = walk.next(self) {
+            if self.edge[s as usize][0] == v {
+                slots.push(s);
+            }
+        }
+        // The walk is newest first.
+        for &s in slots.iter().rev() {
+            self.by_edge.entry(self.edge[s as usize]).or_default().push(s);
+        }
+        self.heavy[v as usize] = true;
     }
 
     /// Third-vertex candidates for edge `(a, b)`: the other ends of the open edges at `a` or `b`
@@ -348,6 +413,8 @@ impl Walk {
 
     fn next(&mut self, open: &mut Open) -> Option<u32> {
         while self.node != NONE {
+            #[cfg(test)]
+            tests::STEPS.with(|c| c.set(c.get() + 1));
             let next = open.link[self.node as usize];
             let slot = self.node / 2;
             if open.ranks.is_live(slot as usize) {
@@ -604,6 +671,11 @@ mod tests {
     use super::*;
     use crate::rangecoder::{RangeDecoder, RangeEncoder};
 
+    thread_local! {
+        /// Nodes walked over the open edges' lists (this thread).
+        pub(super) static STEPS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    }
+
     fn round_trip(tris: &[[u32; 3]], v: usize) -> usize {
         let mut enc = RangeEncoder::new();
         code_triangles(&mut enc, tris.len(), v, Some(tris)).unwrap();
@@ -694,6 +766,58 @@ mod tests {
                 assert_eq!(open.newest(k), open.ranks.select(open.count - 1 - k), "step {step}, k {k}");
             }
         }
+    }
+
+    /// Triangle lists with a vertex that has many open edges at once.
+    fn crowded(n: u32) -> Vec<(&'static str, Vec<[u32; 3]>, usize)> {
+        let mut rnd = crate::test_rng::lcg(5);
+        let mut fan: Vec<[u32; 3]> = (0..n).map(|i| [0, i + 1, (i + 1) % n + 1]).collect();
+        for i in (1..fan.len()).rev() {
+            fan.swap(i, rnd(i as u64 + 1) as usize);
+        }
+        vec![
+            ("book (all on one edge)", (0..n).map(|i| [0, 1, i + 2]).collect(), n as usize + 2),
+            ("star (one shared vertex)", (0..n).map(|i| [0, 2 * i + 1, 2 * i + 2]).collect(), 2 * n as usize + 1),
+            ("fan in random order", fan, n as usize + 1),
+        ]
+    }
+
+    #[test]
+    fn crowded_vertices_cost_linear_work() {
+        // Walking a crowded vertex's whole list on every triangle is quadratic: twice the
+        // triangles, four times the steps. Linear work doubles, at a few hundred steps a triangle.
+        let steps = |n| -> Vec<(&str, u64)> {
+            crowded(n)
+                .into_iter()
+                .map(|(name, tris, v)| {
+                    let before = STEPS.with(|c| c.get());
+                    round_trip(&tris, v);
+                    (name, STEPS.with(|c| c.get()) - before)
+                })
+                .collect()
+        };
+        let n = 3000;
+        for ((name, a), (_, b)) in steps(n).into_iter().zip(steps(2 * n)) {
+            assert!(b < 5 * a / 2 && b < 400 * 2 * n as u64, "{name}: {a} steps for {n} triangles, {b} for {}", 2 * n);
+        }
+    }
+
+    #[test]
+    fn find_matches_the_definition_at_heavy_vertices() {
+        // Few vertices and many edges at once: every vertex passes `HEAVY` and is looked up in
+        // the map; `find` must still give the newest live slot of the edge.
+        let mut rnd = crate::test_rng::lcg(11);
+        let mut open = Open::new(6);
+        for step in 0..4000 {
+            let e = [rnd(6) as u32, rnd(6) as u32];
+            let want = (0..open.edge.len()).rev().find(|&s| open.ranks.is_live(s) && open.edge[s] == e);
+            assert_eq!(open.find(e), want, "step {step}, edge {e:?}");
+            match want {
+                Some(s) if rnd(4) == 0 => open.close(s),
+                _ => open.open(e),
+            }
+        }
+        assert!(open.heavy.iter().all(|&h| h), "every vertex went heavy: {:?}", open.heavy);
     }
 
     #[test]
