@@ -25,6 +25,24 @@ const NEAR: usize = 8;
 /// Edges named with at least this many newer open edges (or from the cursor) move the cursor.
 /// Part of the format.
 const FAR: u32 = 32;
+/// Open edges (at either end, together) the third-vertex candidates are looked for among. Part of
+/// the format from version 5; see [`NearWalk`].
+const NEAR_WALK: u32 = 64;
+/// Open edges a triangle block of version 3 or 4 may walk for its candidates, per triangle, plus
+/// `LEGACY_SLACK` in all: far more than any real mesh needs (at most 11 in the test data).
+const LEGACY_WALK: u64 = 64;
+const LEGACY_SLACK: u64 = 1 << 20;
+
+/// How far the third-vertex candidates are looked for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NearWalk {
+    /// Among the newest [`NEAR_WALK`] open edges at the two ends (version 5 on).
+    Capped,
+    /// Among all of them (versions 3 and 4). A vertex with many open edges that give no new
+    /// candidate (repeated triangles) made this quadratic, so such a block is read only while it
+    /// walks at most `LEGACY_WALK` edges per triangle (plus `LEGACY_SLACK`), and refused beyond.
+    Uncapped,
+}
 
 /// The three kinds of coded vertex, each with its own contexts.
 const FIRST: usize = 0;
@@ -342,16 +360,19 @@ impl Open {
         self.heavy[v as usize] = true;
     }
 
-    /// Third-vertex candidates for edge `(a, b)`: the other ends of the open edges at `a` or `b`
-    /// with exactly one end in `{a, b}`, newest edge first, each vertex once, `next` left out, at
-    /// most `NEAR`. (The two vertices' lists, both newest first, are merged as they are walked.)
-    fn near(&mut self, a: u32, b: u32, next: u64) -> Near {
+    /// Third-vertex candidates for edge `(a, b)`: among the newest `limit` open edges at `a` or
+    /// `b`, the other ends of those with exactly one end in `{a, b}`, newest edge first, each vertex
+    /// once, `next` left out, at most `NEAR`. (The two vertices' lists, both newest first, are
+    /// merged as they are walked.) Also returns the number of open edges looked at.
+    fn near(&mut self, a: u32, b: u32, next: u64, limit: u32) -> (Near, u32) {
         let mut out = Near { v: [0; NEAR], len: 0 };
         let mut wa = Walk::new(self, a);
         let mut wb = Walk::new(self, b);
         let mut sa = wa.next(self);
         let mut sb = if b != a { wb.next(self) } else { None };
-        while out.len < NEAR {
+        let mut looked = 0;
+        while out.len < NEAR && looked < limit {
+            looked += 1;
             // The newer of the two heads (an edge at both ends appears in both lists: once).
             let s = match (sa, sb) {
                 (None, None) => break,
@@ -383,7 +404,7 @@ impl Open {
                 out.len += 1;
             }
         }
-        out
+        (out, looked)
     }
 }
 
@@ -411,6 +432,7 @@ impl Walk {
         Walk { v, prev: NONE, node: open.head[v as usize] }
     }
 
+    #[inline(always)]
     fn next(&mut self, open: &mut Open) -> Option<u32> {
         while self.node != NONE {
             #[cfg(test)]
@@ -548,13 +570,20 @@ struct EdgeChoice {
     value: i64,
 }
 
-/// Codes `count` triangles over `vertex_count` vertices. Encoder: pass the triangles.
+/// Codes `count` triangles over `vertex_count` vertices. Encoder: pass the triangles (and
+/// [`NearWalk::Capped`], what this build writes).
 pub fn code_triangles<B: BitIo>(
     io: &mut B,
     count: usize,
     vertex_count: usize,
     tris: Option<&[[u32; 3]]>,
+    walk: NearWalk,
 ) -> Result<Vec<[u32; 3]>, String> {
+    let (limit, budget) = match walk {
+        NearWalk::Capped => (NEAR_WALK, u64::MAX),
+        NearWalk::Uncapped => (u32::MAX, LEGACY_WALK * count as u64 + LEGACY_SLACK),
+    };
+    let mut looked_in_all = 0u64;
     let mut st = State {
         m: Models::default(),
         open: Open::new(vertex_count),
@@ -618,7 +647,14 @@ pub fn code_triangles<B: BitIo>(
                 2
             };
             let [a, b] = st.open.edge[slot];
-            let near = st.open.near(a, b, st.next);
+            let (near, looked) = st.open.near(a, b, st.next, limit);
+            looked_in_all += looked as u64;
+            if walk == NearWalk::Uncapped && looked_in_all > budget {
+                return Err(format!(
+                    "triangle {t}: this version-3/4 triangle block walks more than {LEGACY_WALK} open edges a \
+                     triangle for its candidates (quadratic work); it is not read (re-encode from the source)"
+                ));
+            }
             let near = near.as_slice();
             let third = st
                 .vertex(io, want.map(|w| w[(r + 2) % 3]), THIRD, near, Some(a.max(b)))
@@ -678,10 +714,10 @@ mod tests {
 
     fn round_trip(tris: &[[u32; 3]], v: usize) -> usize {
         let mut enc = RangeEncoder::new();
-        code_triangles(&mut enc, tris.len(), v, Some(tris)).unwrap();
+        code_triangles(&mut enc, tris.len(), v, Some(tris), NearWalk::Capped).unwrap();
         let bytes = enc.finish();
         let mut dec = RangeDecoder::new(&bytes);
-        assert_eq!(code_triangles(&mut dec, tris.len(), v, None).unwrap(), tris);
+        assert_eq!(code_triangles(&mut dec, tris.len(), v, None, NearWalk::Capped).unwrap(), tris);
         bytes.len()
     }
 
@@ -779,6 +815,7 @@ mod tests {
             ("book (all on one edge)", (0..n).map(|i| [0, 1, i + 2]).collect(), n as usize + 2),
             ("star (one shared vertex)", (0..n).map(|i| [0, 2 * i + 1, 2 * i + 2]).collect(), 2 * n as usize + 1),
             ("fan in random order", fan, n as usize + 1),
+            ("repeated triangles", (0..n).map(|i| if i < n / 2 { [0, 1, 2] } else { [0, 2, 3] }).collect(), 4),
         ]
     }
 
@@ -800,6 +837,32 @@ mod tests {
         for ((name, a), (_, b)) in steps(n).into_iter().zip(steps(2 * n)) {
             assert!(b < 5 * a / 2 && b < 400 * 2 * n as u64, "{name}: {a} steps for {n} triangles, {b} for {}", 2 * n);
         }
+    }
+
+    #[test]
+    fn uncapped_walk_reads_old_blocks_and_refuses_quadratic_ones() {
+        // On a mesh whose candidates lie among the newest edges, both walks are the same code.
+        let (nx, ny) = (20u32, 20u32);
+        let tris: Vec<[u32; 3]> = (0..ny - 1)
+            .flat_map(|j| (0..nx - 1).flat_map(move |i| [[j * nx + i, j * nx + i + 1, (j + 1) * nx + i]]))
+            .collect();
+        let v = (nx * ny) as usize;
+        let code = |walk| {
+            let mut enc = RangeEncoder::new();
+            code_triangles(&mut enc, tris.len(), v, Some(&tris), walk).unwrap();
+            enc.finish()
+        };
+        let old = code(NearWalk::Uncapped);
+        assert_eq!(old, code(NearWalk::Capped));
+        assert_eq!(
+            code_triangles(&mut RangeDecoder::new(&old), tris.len(), v, None, NearWalk::Uncapped).unwrap(),
+            tris
+        );
+        // Repeated triangles walk every open edge at their ends: refused past the budget.
+        let n = 6000u32;
+        let rep: Vec<[u32; 3]> = (0..n).map(|i| if i < n / 2 { [0, 1, 2] } else { [0, 2, 3] }).collect();
+        let e = code_triangles(&mut RangeEncoder::new(), rep.len(), 4, Some(&rep), NearWalk::Uncapped).unwrap_err();
+        assert!(e.contains("quadratic work"), "{e}");
     }
 
     #[test]
@@ -831,7 +894,7 @@ mod tests {
                 })
                 .collect();
             let v = 1 + len % 17;
-            if let Ok(tris) = code_triangles(&mut RangeDecoder::new(&data), 300, v, None) {
+            if let Ok(tris) = code_triangles(&mut RangeDecoder::new(&data), 300, v, None, NearWalk::Capped) {
                 assert!(tris.iter().flatten().all(|&i| (i as usize) < v));
             }
         }
@@ -856,8 +919,8 @@ mod tests {
     #[test]
     fn bad_indices_are_errors() {
         let mut enc = RangeEncoder::new();
-        code_triangles(&mut enc, 1, 10, Some(&[[0, 5, 9]])).unwrap();
+        code_triangles(&mut enc, 1, 10, Some(&[[0, 5, 9]]), NearWalk::Capped).unwrap();
         let bytes = enc.finish();
-        assert!(code_triangles(&mut RangeDecoder::new(&bytes), 1, 5, None).is_err());
+        assert!(code_triangles(&mut RangeDecoder::new(&bytes), 1, 5, None, NearWalk::Capped).is_err());
     }
 }

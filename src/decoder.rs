@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use crate::animation::{Adjacency, Animation};
-use crate::connectivity::code_triangles;
+use crate::connectivity::{code_triangles, NearWalk};
 use crate::container::{self, crc, Damage, FrameEntry, FrameKind, Header, Layout, LostRange, Recovery};
 use crate::delta::{code_delta, DeltaModels};
 use crate::error::{Error, Result};
@@ -74,7 +74,8 @@ impl Decoder {
             return Err(Error::corrupt(layout.triangles_offset, None, "triangle block checksum mismatch"));
         }
         let mut rd = RangeDecoder::new(tb);
-        let triangles = code_triangles(&mut rd, h.triangle_count as usize, h.vertex_count as usize, None)
+        let walk = if h.version >= 5 { NearWalk::Capped } else { NearWalk::Uncapped };
+        let triangles = code_triangles(&mut rd, h.triangle_count as usize, h.vertex_count as usize, None, walk)
             .map_err(|m| Error::corrupt(layout.triangles_offset, None, m))?;
         let adj = Adjacency::new(h.vertex_count as usize, &triangles);
         let lattice = Lattice { origin: h.lattice_origin, unit: h.lattice_unit, r2: h.lattice_r2 };

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 
 use crate::animation::{frame_bounds, largest_extent, Adjacency, Animation};
 use crate::backend::{Backend, CpuBackend, StageTimes};
-use crate::connectivity::code_triangles;
+use crate::connectivity::{code_triangles, NearWalk};
 use crate::container::{FrameKind, Header, Writer};
 use crate::delta::{choose_depth, code_delta, delta_range, DeltaModels, DeltaParams};
 use crate::error::{Error, Result};
@@ -365,7 +365,8 @@ impl Setup {
         let v = frame0.len();
         let adj = Adjacency::new(v, triangles);
         let mut tri_enc = RangeEncoder::new();
-        code_triangles(&mut tri_enc, triangles.len(), v, Some(triangles)).expect("validated triangles");
+        code_triangles(&mut tri_enc, triangles.len(), v, Some(triangles), NearWalk::Capped)
+            .expect("validated triangles");
         let header = Header {
             version: crate::container::VERSION,
             vertex_count: v as u32,

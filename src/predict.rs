@@ -289,7 +289,7 @@ fn code_predict<L: Lanes>(
 }
 
 /// Payloads of at least this many bytes are in three lanes, shorter ones in one. Part of the format
-/// (version 4).
+/// (version 4 on).
 pub const LANES_MIN: usize = 1024;
 
 /// Where a predictive frame's decisions go: lane `a` takes axis `a`'s residuals, lane 0 also the
@@ -366,7 +366,7 @@ impl<L: Lanes> BitIo for LaneIo<'_, L> {
 }
 
 /// Decoder: one predictive frame from its payload; `lanes`: whether the stream's format has lanes
-/// (version 4; in version 3 every payload is one lane).
+/// (version 4 on; in version 3 every payload is one lane).
 #[allow(clippy::too_many_arguments)]
 pub fn decode_predict(
     payload: &[u8],

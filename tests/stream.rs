@@ -133,17 +133,22 @@ fn with_version(bytes: &[u8], version: u16) -> Vec<u8> {
 fn format_versions_read_and_refused() {
     // A stream whose predictive frames are all under LANES_MIN bytes is, as version 3 (where every
     // predictive frame is one lane), the same stream: it decodes to the same frames.
+    // Its triangles' candidates all lie among the newest 64 open edges, so as version 4 (where they
+    // were looked for among all) it is the same stream too.
     let (_, bytes) = sample(0);
     let dec = Decoder::new(bytes.clone()).unwrap();
-    assert_eq!(dec.header().version, 4);
+    assert_eq!(dec.header().version, 5);
     assert!(dec.frames().iter().all(|e| (e.len as usize) < hymesh::internals::LANES_MIN));
     let want = Decoder::new(bytes.clone()).unwrap().decode_all().unwrap();
-    let mut v3 = Decoder::new(with_version(&bytes, 3)).unwrap();
-    assert_eq!(v3.header().version, 3);
-    assert_eq!(v3.decode_all().unwrap().frames, want.frames);
-    for v in [1u16, 2, 5, 0xFFFF] {
+    for old in [3u16, 4] {
+        let mut dec = Decoder::new(with_version(&bytes, old)).unwrap();
+        assert_eq!(dec.header().version, old);
+        assert_eq!(dec.triangles(), want.triangles.as_slice());
+        assert_eq!(dec.decode_all().unwrap().frames, want.frames);
+    }
+    for v in [1u16, 2, 6, 0xFFFF] {
         let e = Decoder::new(with_version(&bytes, v)).err().unwrap().to_string();
-        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 4"), "{e}");
+        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 5"), "{e}");
     }
 }
 
