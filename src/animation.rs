@@ -218,6 +218,7 @@ fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>)
     // ascending: the `c < v` are a prefix of them, and only its first `MAX_PARALLELOGRAMS` distinct
     // ones can be kept (any later one sorts after them), so the work stays near-linear in the row.
     let mut found: Vec<(u32, [u32; 3])> = Vec::new();
+    let mut thirds: Vec<u32> = Vec::new();
     for p in 0..n {
         let row = &mut el[es[p] as usize..es[p + 1] as usize];
         if row.len() <= SHORT_ROW {
@@ -234,18 +235,15 @@ fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>)
         }
         row.sort_unstable();
         for run in row.chunk_by(|x, y| x[0] == y[0]) {
-            for &[q, v] in run {
-                if v > q {
-                    let mut kept = 0;
-                    for (i, &[_, c]) in run.iter().enumerate() {
-                        if c >= v || kept == MAX_PARALLELOGRAMS {
-                            break;
-                        }
-                        if i == 0 || run[i - 1][1] != c {
-                            found.push((v, [p as u32, q, c]));
-                            kept += 1;
-                        }
-                    }
+            // Each third corner once (repeated triangles repeat them, and the same `v` finds the
+            // same parallelograms).
+            thirds.clear();
+            thirds.extend(run.iter().map(|&[_, c]| c));
+            thirds.dedup();
+            let q = run[0][0];
+            for &v in thirds.iter().filter(|&&v| v > q) {
+                for &c in thirds.iter().take_while(|&&c| c < v).take(MAX_PARALLELOGRAMS) {
+                    found.push((v, [p as u32, q, c]));
                 }
             }
         }
