@@ -40,6 +40,7 @@ cargo build --release --bin hymesh
   echo "(part of \`bash bench/run.sh\`), commit $(git rev-parse --short HEAD), $(nproc) cores of $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)."
   echo "Each row encodes the whole sequence with \`--mode hybrid\` (the paper's coders, whose fits and checks are the GPU kernels) at 0.5 %;"
   echo "the GPU row must produce the same bytes as the CPU row or the command fails. Stage seconds are summed over threads on the CPU path."
+  echo "The decode figure (one core: opening the stream, then every frame) is the best of at least 5 decodes and of as many as fill 0.3 s."
   echo
   target/release/hymesh bench ../shared/data/chicken.pc2 ../shared/data/dance.pc2 --generate 1000000 --frames 4 --mode hybrid --devices cpu,gpu
   echo

@@ -599,10 +599,16 @@ fn bench(
             } else {
                 reference = Some(enc.bytes.clone());
             }
-            let t1 = Instant::now();
-            let mut dec = Decoder::new(enc.bytes.clone())?;
-            let out = dec.decode_all()?;
-            let dsecs = t1.elapsed().as_secs_f64();
+            // The decode (opening the stream, then every frame) is short: the best of at least
+            // 5 runs and of as many as fill 0.3 s (at most 500), like the main benchmark's.
+            let (mut dsecs, mut total, mut runs, mut decoded) = (f64::INFINITY, 0.0, 0, None);
+            while runs < 5 || (total < 0.3 && runs < 500) {
+                let t1 = Instant::now();
+                let out = Decoder::new(enc.bytes.clone())?.decode_all()?;
+                let s = t1.elapsed().as_secs_f64();
+                (dsecs, total, runs, decoded) = (dsecs.min(s), total + s, runs + 1, Some(out));
+            }
+            let out = decoded.expect("at least one decode");
             let e = metrics::compare(anim, &out);
             if e.max_error > enc.stats.max_error {
                 return Err(hymesh::Error::Device(format!(
