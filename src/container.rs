@@ -101,6 +101,30 @@ pub struct Header {
     pub start_frame: Option<f32>,
 }
 
+impl Header {
+    /// Reads and checks a stream's header (magic, version, checksum, counts against the bytes
+    /// present) without decoding anything or allocating by its counts. A caller that takes
+    /// streams of untrusted size reads this first: opening a stream ([`crate::Decoder::new`])
+    /// allocates about 70 bytes a vertex, decoding about as much again plus 12 a vertex for each
+    /// frame it returns, and millions of vertices that barely move fit in a few kilobytes.
+    ///
+    /// ```
+    /// # let anim = hymesh::Animation::new(vec![[0, 1, 2]], vec![vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]]).unwrap();
+    /// # let mut opts = hymesh::EncodeOptions::new(hymesh::Threshold::Percent(1.0));
+    /// # opts.device = hymesh::Device::Cpu;
+    /// # let bytes = hymesh::Encoder::new(opts).encode(&anim).unwrap().bytes;
+    /// let header = hymesh::Header::read(&bytes)?;
+    /// if header.vertex_count > 1_000_000 {
+    ///     return Err(format!("{} vertices: more than this service decodes", header.vertex_count).into());
+    /// }
+    /// let decoded = hymesh::Decoder::new(bytes)?.decode_all()?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn read(bytes: &[u8]) -> Result<Header> {
+        parse_head(bytes).map(|(h, _, _)| h)
+    }
+}
+
 /// Where one frame lies in the file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct FrameEntry {

@@ -45,6 +45,8 @@ pub struct Decoder {
 impl Decoder {
     /// Parses a stream held in memory. Any damage to its structure (header, triangle list, a frame's
     /// length word, the index, the trailer) is an error; frame payloads are checked when decoded.
+    /// It allocates about 70 bytes a vertex (the triangle list and the adjacency the predictors
+    /// read); [`Header::read`] gives the counts first, without allocating.
     pub fn new(bytes: Vec<u8>) -> Result<Decoder> {
         let layout = container::parse(&bytes)?;
         Decoder::with_layout(bytes, layout, Recovery::default())

@@ -32,6 +32,28 @@ fn key_frames_and_seeking() {
 }
 
 #[test]
+fn header_read_alone() {
+    // The header without the rest: the decoder's counts, before anything is allocated by them.
+    let (anim, bytes) = sample(3);
+    let h = hymesh::Header::read(&bytes).unwrap();
+    assert_eq!(&h, Decoder::new(bytes.clone()).unwrap().header());
+    assert_eq!((h.vertex_count as usize, h.frame_count as usize), (anim.vertex_count(), anim.frame_count()));
+    assert_eq!(h.triangle_count as usize, anim.triangles.len());
+    // It checks what it reads: a cut header, a flipped bit, a count the bytes cannot hold.
+    assert!(hymesh::Header::read(&bytes[..20]).is_err());
+    let mut flipped = bytes.clone();
+    flipped[14] ^= 1;
+    assert!(hymesh::Header::read(&flipped).unwrap_err().to_string().contains("checksum"));
+    let mut huge = bytes.clone();
+    huge[12..16].copy_from_slice(&(1u32 << 26).to_le_bytes());
+    let hl = u16::from_le_bytes([huge[10], huge[11]]) as usize;
+    let c = hymesh::internals::crc(&huge[..12 + hl]);
+    huge[12 + hl..16 + hl].copy_from_slice(&c.to_le_bytes());
+    let e = hymesh::Header::read(&huge).unwrap_err().to_string();
+    assert!(e.contains("67108864 vertices"), "{e}");
+}
+
+#[test]
 fn every_truncated_prefix_fails_cleanly() {
     let (_, bytes) = sample(3);
     for n in 0..bytes.len() {
