@@ -1,7 +1,7 @@
 //! Encode, open and decode times of meshes with crowded vertices and edges, which a careless
-//! connectivity coder or adjacency handles in quadratic time: N triangles on one edge (a book), at
-//! one vertex and nothing else (a star), a closed fan in random order, and two triangles repeated
-//! N/2 times each. Three frames of gentle motion, 0.1 %, on the CPU path.
+//! connectivity coder or adjacency handles in quadratic time (`hymesh::synthetic::crowded_triangles`:
+//! N triangles on one edge, at one vertex, a closed fan in random order, two triangles repeated
+//! N/2 times each). Three frames of gentle motion, 0.1 %, on the CPU path.
 //! `cargo run --release --example crowded -- [N]` (default 20,000).
 use hymesh::{Animation, Decoder, Device, EncodeOptions, Encoder, Threshold};
 use std::time::Instant;
@@ -15,22 +15,9 @@ fn main() {
             std::process::exit(2);
         }
     };
-    // A shuffled fan: the same permutation on every run.
-    let mut s = 1u64;
-    let mut fan: Vec<[u32; 3]> = (0..n).map(|i| [0, i + 1, (i + 1) % n + 1]).collect();
-    for i in (1..fan.len()).rev() {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        fan.swap(i, ((s >> 33) % (i as u64 + 1)) as usize);
-    }
-    let cases: Vec<(&str, Vec<[u32; 3]>, usize)> = vec![
-        ("book (one edge)", (0..n).map(|i| [0, 1, i + 2]).collect(), n as usize + 2),
-        ("star (one vertex)", (0..n).map(|i| [0, 2 * i + 1, 2 * i + 2]).collect(), 2 * n as usize + 1),
-        ("fan in random order", fan, n as usize + 1),
-        ("repeated triangles", (0..n).map(|i| if i < n / 2 { [0, 1, 2] } else { [0, 2, 3] }).collect(), 4),
-    ];
     println!("| mesh | triangles | bytes | encode s | open s | frames s |");
     println!("|---|---:|---:|---:|---:|---:|");
-    for (name, tris, v) in cases {
+    for (name, tris, v) in hymesh::synthetic::crowded_triangles(n) {
         let frames: Vec<Vec<[f32; 3]>> = (0..3)
             .map(|f| {
                 (0..v)

@@ -355,7 +355,7 @@ impl Open {
         }
         // The walk is newest first.
         for &s in slots.iter().rev() {
-            self.by_edge.entry(self.edge[s as usize]).or_default().push(s);
+            self.keep(self.edge[s as usize], s);
         }
         self.heavy[v as usize] = true;
     }
@@ -649,7 +649,7 @@ pub fn code_triangles<B: BitIo>(
             let [a, b] = st.open.edge[slot];
             let (near, looked) = st.open.near(a, b, st.next, limit);
             looked_in_all += looked as u64;
-            if walk == NearWalk::Uncapped && looked_in_all > budget {
+            if looked_in_all > budget {
                 return Err(format!(
                     "triangle {t}: this version-3/4 triangle block walks more than {LEGACY_WALK} open edges a \
                      triangle for its candidates (quadratic work); it is not read (re-encode from the source)"
@@ -804,27 +804,12 @@ mod tests {
         }
     }
 
-    /// Triangle lists with a vertex that has many open edges at once.
-    fn crowded(n: u32) -> Vec<(&'static str, Vec<[u32; 3]>, usize)> {
-        let mut rnd = crate::test_rng::lcg(5);
-        let mut fan: Vec<[u32; 3]> = (0..n).map(|i| [0, i + 1, (i + 1) % n + 1]).collect();
-        for i in (1..fan.len()).rev() {
-            fan.swap(i, rnd(i as u64 + 1) as usize);
-        }
-        vec![
-            ("book (all on one edge)", (0..n).map(|i| [0, 1, i + 2]).collect(), n as usize + 2),
-            ("star (one shared vertex)", (0..n).map(|i| [0, 2 * i + 1, 2 * i + 2]).collect(), 2 * n as usize + 1),
-            ("fan in random order", fan, n as usize + 1),
-            ("repeated triangles", (0..n).map(|i| if i < n / 2 { [0, 1, 2] } else { [0, 2, 3] }).collect(), 4),
-        ]
-    }
-
     #[test]
     fn crowded_vertices_cost_linear_work() {
         // Walking a crowded vertex's whole list on every triangle is quadratic: twice the
         // triangles, four times the steps. Linear work doubles, at a few hundred steps a triangle.
         let steps = |n| -> Vec<(&str, u64)> {
-            crowded(n)
+            crate::synthetic::crowded_triangles(n)
                 .into_iter()
                 .map(|(name, tris, v)| {
                     let before = STEPS.with(|c| c.get());
@@ -859,8 +844,7 @@ mod tests {
             tris
         );
         // Repeated triangles walk every open edge at their ends: refused past the budget.
-        let n = 6000u32;
-        let rep: Vec<[u32; 3]> = (0..n).map(|i| if i < n / 2 { [0, 1, 2] } else { [0, 2, 3] }).collect();
+        let (_, rep, _) = crate::synthetic::crowded_triangles(6000).pop().unwrap();
         let e = code_triangles(&mut RangeEncoder::new(), rep.len(), 4, Some(&rep), NearWalk::Uncapped).unwrap_err();
         assert!(e.contains("quadratic work"), "{e}");
     }

@@ -57,3 +57,23 @@ pub fn tube_frame(rings: usize, segments: usize, t: f32) -> Vec<[f32; 3]> {
     }
     fr
 }
+
+/// Triangle lists no modeller makes but a file may hold, with a vertex or an edge that many
+/// triangles share (a careless connectivity coder or adjacency handles them in quadratic time),
+/// each named, with its vertex count: `n` triangles on one edge (a book), at one vertex and
+/// nothing else (a star), a closed fan in a shuffled order (the same on every call), and two
+/// triangles repeated `n / 2` times each.
+pub fn crowded_triangles(n: u32) -> Vec<(&'static str, Vec<[u32; 3]>, usize)> {
+    let mut s = 1u64;
+    let mut fan: Vec<[u32; 3]> = (0..n).map(|i| [0, i + 1, (i + 1) % n + 1]).collect();
+    for i in (1..fan.len()).rev() {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        fan.swap(i, ((s >> 33) % (i as u64 + 1)) as usize);
+    }
+    vec![
+        ("book (one edge)", (0..n).map(|i| [0, 1, i + 2]).collect(), n as usize + 2),
+        ("star (one vertex)", (0..n).map(|i| [0, 2 * i + 1, 2 * i + 2]).collect(), 2 * n as usize + 1),
+        ("fan in random order", fan, n as usize + 1),
+        ("repeated triangles", (0..n).map(|i| if i < n / 2 { [0, 1, 2] } else { [0, 2, 3] }).collect(), 4),
+    ]
+}

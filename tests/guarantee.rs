@@ -129,19 +129,7 @@ fn crowded_vertices_and_edges() {
     // Meshes no modeller makes but a file may hold: many triangles on one edge, at one vertex (in
     // order and shuffled) and repeated. Their open-edge lists, rows and parallelograms are long;
     // each once cost quadratic time. They must still round-trip within the bound.
-    let n = 3000u32;
-    let mut seed = 9u64;
-    let mut fan: Vec<[u32; 3]> = (0..n).map(|i| [0, i + 1, (i + 1) % n + 1]).collect();
-    for i in (1..fan.len()).rev() {
-        fan.swap(i, (common::rnd(&mut seed) * (i + 1) as f32) as usize % (i + 1));
-    }
-    let cases: [(Vec<[u32; 3]>, usize); 4] = [
-        ((0..n).map(|i| [0, 1, i + 2]).collect(), n as usize + 2),
-        ((0..n).map(|i| [0, 2 * i + 1, 2 * i + 2]).collect(), 2 * n as usize + 1),
-        (fan, n as usize + 1),
-        ((0..n).map(|i| if i % 3 == 0 { [0, 1, 2] } else { [0, 2, 3] }).collect(), 4),
-    ];
-    for (tris, v) in cases {
+    for (_, tris, v) in hymesh::synthetic::crowded_triangles(3000) {
         let frames: Vec<Vec<[f32; 3]>> = (0..4)
             .map(|f| {
                 (0..v)

@@ -46,9 +46,7 @@ fn header_read_alone() {
     assert!(hymesh::Header::read(&flipped).unwrap_err().to_string().contains("checksum"));
     let mut huge = bytes.clone();
     huge[12..16].copy_from_slice(&(1u32 << 26).to_le_bytes());
-    let hl = u16::from_le_bytes([huge[10], huge[11]]) as usize;
-    let c = hymesh::internals::crc(&huge[..12 + hl]);
-    huge[12 + hl..16 + hl].copy_from_slice(&c.to_le_bytes());
+    reseal_header(&mut huge);
     let e = hymesh::Header::read(&huge).unwrap_err().to_string();
     assert!(e.contains("67108864 vertices"), "{e}");
 }
@@ -145,10 +143,15 @@ fn parallel_and_sequential_encodes_are_identical() {
 fn with_version(bytes: &[u8], version: u16) -> Vec<u8> {
     let mut b = bytes.to_vec();
     b[8..10].copy_from_slice(&version.to_le_bytes());
+    reseal_header(&mut b);
+    b
+}
+
+/// Recomputes the header checksum of a stream whose header was edited.
+fn reseal_header(b: &mut [u8]) {
     let hl = u16::from_le_bytes([b[10], b[11]]) as usize;
     let c = hymesh::internals::crc(&b[..12 + hl]);
     b[12 + hl..16 + hl].copy_from_slice(&c.to_le_bytes());
-    b
 }
 
 #[test]
