@@ -1,5 +1,5 @@
 //! Generated animations for benchmarks and tests: a finely subdivided surface under a smooth
-//! deformation, of any size.
+//! deformation, of any size; and crowded triangle lists that stress the connectivity coder.
 
 use crate::animation::Animation;
 
