@@ -199,25 +199,28 @@ impl Decoder {
         let payload = &self.bytes[e.offset as usize..][..e.len as usize];
         let mut rd = RangeDecoder::new(payload);
         let v = self.vertex_count();
+        // An inter frame updates the state in place (it holds every adaptive model, kilobytes that
+        // a move per frame would copy).
         let res = match e.kind {
             FrameKind::Key => {
                 let mut intra = IntraModels::default();
                 let step = self.lattice.intra_step();
-                code_intra(&mut rd, &self.adj, v, step, None, &mut intra).map(|rec| State {
-                    next: f + 1,
-                    predict: PredictModels::with_twins(code_twins(&mut rd, &rec, None), &self.adj),
-                    prev: rec,
-                    prev2: None,
-                    octree: OctreeModels::default(),
-                    delta: DeltaModels::default(),
-                    scratch: PredictScratch::default(),
+                code_intra(&mut rd, &self.adj, v, step, None, &mut intra).map(|rec| {
+                    self.state = Some(State {
+                        next: f + 1,
+                        predict: PredictModels::with_twins(code_twins(&mut rd, &rec, None), &self.adj),
+                        prev: rec,
+                        prev2: None,
+                        octree: OctreeModels::default(),
+                        delta: DeltaModels::default(),
+                        scratch: PredictScratch::default(),
+                    })
                 })
             }
             kind => {
-                let mut s = self
-                    .state
-                    .take()
-                    .ok_or_else(|| Error::corrupt(e.offset, Some(f), "inter frame without a preceding frame"))?;
+                let Some(s) = self.state.as_mut() else {
+                    return Err(Error::corrupt(e.offset, Some(f), "inter frame without a preceding frame"));
+                };
                 let rec = match kind {
                     FrameKind::Octree => code_octree(&mut rd, &s.prev, None, &mut s.octree).map(|r| r.0),
                     FrameKind::Delta => code_delta(&mut rd, &s.prev, None, &mut s.delta),
@@ -233,20 +236,14 @@ impl Decoder {
                     if let Some(old) = s.prev2.replace(prev) {
                         s.scratch.spare = old;
                     }
-                    State { next: f + 1, ..s }
+                    s.next = f + 1;
                 })
             }
         };
-        match res {
-            Ok(s) => {
-                self.state = Some(s);
-                Ok(())
-            }
-            Err(m) => {
-                self.state = None;
-                Err(Error::corrupt(e.offset, Some(f), m))
-            }
-        }
+        res.map_err(|m| {
+            self.state = None;
+            Error::corrupt(e.offset, Some(f), m)
+        })
     }
 
     /// Decodes every frame that can be decoded, for recovering damaged streams (best with a decoder

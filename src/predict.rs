@@ -162,7 +162,9 @@ pub fn mean(sum: i64, n: i64) -> i64 {
 /// the three.
 #[inline(always)]
 fn mean3(s: [i64; 3], n: i64) -> [i64; 3] {
-    let small = (s[0] as i32 as i64 == s[0]) & (s[1] as i32 as i64 == s[1]) & (s[2] as i32 as i64 == s[2]);
+    // Each `s + 2^31` in [0, 2^32) exactly when `s` fits in an i32: the three high halves are zero.
+    let h = 1i64 << 31;
+    let small = (s[0].wrapping_add(h) | s[1].wrapping_add(h) | s[2].wrapping_add(h)) as u64 >> 32 == 0;
     if n <= 64 && small {
         let r = RECIP[n as usize] as i64;
         // |s| < 2^31 and r <= 2^32: |s r| + 2^31 < 2^63.
