@@ -14,11 +14,11 @@ use crate::connectivity::{code_triangles, NearWalk};
 use crate::container::{FrameKind, Header, Writer};
 use crate::delta::{choose_depth, code_delta, delta_range, DeltaModels, DeltaParams};
 use crate::error::{Error, Result};
-use crate::field::MAX_LEVEL as FIELD_LEVELS;
+use crate::field::{fit as field_fit, MAX_LEVEL as FIELD_LEVELS};
 use crate::intra::{code_intra, intra_quantize, IntraEnc, IntraModels, INTRA_PREDICTORS};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
-use crate::predict::{code_twins, encode_predict, PredictEnc, PredictModels, PredictScratch};
+use crate::predict::{code_twins, encode_predict, PredictEnc, PredictModels, PredictScratch, LANES_MIN};
 use crate::rangecoder::RangeEncoder;
 
 /// The guaranteed maximum error, as users state it.
@@ -602,11 +602,15 @@ struct IntervalCoder {
     prev2: Option<Vec<[i32; 3]>>,
     /// Keep each frame's reconstruction in its [`CodedFrame`].
     keep: bool,
+    /// Per predictive candidate (predictor + 4 x field level), its bytes in the last frame (0: not
+    /// tried yet): whether it is likely to reach three lanes (`encode_predict`; it decides the
+    /// work, not the bytes).
+    cand_len: [usize; 16],
 }
 
 impl IntervalCoder {
     fn new(mode: Mode, keep: bool) -> Self {
-        IntervalCoder { mode, models: Models::default(), prev: None, prev2: None, keep }
+        IntervalCoder { mode, models: Models::default(), prev: None, prev2: None, keep, cand_len: [0; 16] }
     }
 
     fn code(&mut self, ctx: &Ctx<'_>, orig: &[[i32; 3]], backend: &mut dyn Backend) -> CodedFrame {
@@ -651,24 +655,49 @@ impl IntervalCoder {
                     let rec = code_delta(&mut enc, prev, Some((orig, params)), &mut m).expect("encoder input in range");
                     (enc.finish(), rec, m, params.q)
                 };
+                let cand_len = &self.cand_len;
                 let run_predict = || {
-                    // Predictor x field level, all tried (in parallel on the CPU).
-                    let preds: Vec<(u32, u32)> = (if prev2.is_some() { 1..=3 } else { 1..=1 })
-                        .flat_map(|p| (0..=FIELD_LEVELS).map(move |f| (p, f)))
-                        .collect();
-                    preds
-                        .par_iter()
-                        .map(|&(p, field)| {
-                            let mut m = models.predict.clone();
-                            let e = PredictEnc { orig, r2: ctx.lattice.r2, predictor: p, field };
-                            let mut scratch = PredictScratch::default();
-                            let (payload, rec) = encode_predict(prev, prev2, ctx.adj, step, e, &mut m, &mut scratch);
-                            (payload, rec, m, p + 4 * field)
+                    // Predictor x field level, all tried (in parallel on the CPU). The field's fit
+                    // at a level is the same for every predictor: fit once per level, then code the
+                    // predictors with it. Ties go to the first in (predictor, level) order.
+                    let ps: &[u32] = if prev2.is_some() { &[1, 2, 3] } else { &[1] };
+                    let cands: Vec<_> = (0..=FIELD_LEVELS)
+                        .into_par_iter()
+                        .flat_map_iter(|field| {
+                            let fit = (field > 0).then(|| field_fit(prev, orig, field));
+                            ps.par_iter()
+                                .map(|&p| {
+                                    let key = (p + 4 * field) as usize;
+                                    let mut m = models.predict.clone();
+                                    let e = PredictEnc {
+                                        orig,
+                                        r2: ctx.lattice.r2,
+                                        predictor: p,
+                                        field,
+                                        field_fit: fit.as_deref(),
+                                    };
+                                    let mut scratch = PredictScratch::default();
+                                    // Three lanes are likely unless this candidate was well under
+                                    // them last frame (a wrong "unlikely" codes the frame twice).
+                                    let lanes_likely = cand_len[key] == 0 || cand_len[key] * 4 >= LANES_MIN * 3;
+                                    let (payload, rec) = encode_predict(
+                                        prev,
+                                        prev2,
+                                        ctx.adj,
+                                        step,
+                                        e,
+                                        &mut m,
+                                        &mut scratch,
+                                        lanes_likely,
+                                    );
+                                    (payload, rec, m, key)
+                                })
+                                .collect::<Vec<_>>()
                         })
-                        .collect::<Vec<_>>()
-                        .into_iter()
-                        .min_by_key(|c| c.0.len())
-                        .unwrap()
+                        .collect();
+                    let lens: Vec<(usize, usize)> = cands.iter().map(|c| (c.3, c.0.len())).collect();
+                    let best = cands.into_iter().min_by_key(|c| (c.0.len(), c.3 % 4, c.3 / 4)).unwrap();
+                    (best, lens)
                 };
                 let want_octree = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Octree);
                 let want_delta = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Delta);
@@ -688,6 +717,12 @@ impl IntervalCoder {
                     let o = want_octree.then(|| run_octree(backend));
                     (o, (want_delta.then(|| run_delta(backend)), want_predict.then(run_predict)))
                 };
+                let predict = predict.map(|(best, lens)| {
+                    for (key, len) in lens {
+                        self.cand_len[key] = len;
+                    }
+                    best
+                });
                 let mut stats = FrameStats {
                     octree_bytes: octree.as_ref().map(|o| o.0.len()),
                     delta_bytes: delta.as_ref().map(|d| d.0.len()),
@@ -726,7 +761,7 @@ impl IntervalCoder {
                         let (payload, rec, m, p) = predict.unwrap();
                         self.models.predict = m;
                         stats.kind = Some(FrameKind::Predict);
-                        stats.predictor = Some(p);
+                        stats.predictor = Some(p as u32);
                         stats.bytes = payload.len();
                         CodedFrame { kind: FrameKind::Predict, payload, stats, rec }
                     }

@@ -99,7 +99,7 @@ impl Field {
 /// Least-squares node vectors (lattice units, f64) of a level-`level` field over `prev -> orig`,
 /// regularised toward the mean motion like the octree fit. CPU only, a fixed sequence of f64
 /// operations: canonical.
-fn fit(prev: &[[i32; 3]], orig: &[[i32; 3]], level: u32) -> Vec<[f64; 3]> {
+pub fn fit(prev: &[[i32; 3]], orig: &[[i32; 3]], level: u32) -> Vec<[f64; 3]> {
     let (root, l) = shape(prev, level);
     let probe = Field { l, root, nodes: Vec::new(), cells: Vec::new() };
     let n = probe.m() + 1;
@@ -185,23 +185,41 @@ fn fit(prev: &[[i32; 3]], orig: &[[i32; 3]], level: u32) -> Vec<[f64; 3]> {
     m
 }
 
+/// Encoder-side inputs of a field: the frame's snapped originals and, where the caller has them,
+/// the node vectors [`fit`] gives at the field's level (the same for every predictor, so an
+/// encoder trying several predictors fits once).
+#[derive(Clone, Copy)]
+pub struct FieldEnc<'a> {
+    pub orig: &'a [[i32; 3]],
+    pub fit: Option<&'a [[f64; 3]]>,
+}
+
 /// Codes a level-`level` field (level >= 1) with vectors quantized to `step`; returns it.
-/// Encoder: pass the frame's snapped originals. Decoder: `None`.
+/// Encoder: pass its [`FieldEnc`]. Decoder: `None`.
 pub fn code_field<B: BitIo>(
     io: &mut B,
     prev: &[[i32; 3]],
     level: u32,
     step: i32,
-    orig: Option<&[[i32; 3]]>,
+    enc: Option<FieldEnc<'_>>,
     models: &mut FieldModels,
 ) -> Result<Field, String> {
     let (root, l) = shape(prev, level);
     let n = (1usize << l) + 1;
     let g = n * n * n;
-    let q: Vec<[i32; 3]> = match orig {
-        Some(o) => {
+    let q: Vec<[i32; 3]> = match enc {
+        Some(FieldEnc { orig: o, fit: given }) => {
             let lim = (MAX_VECTOR / step) as f64;
-            fit(prev, o, level).iter().map(|v| v.map(|x| (x / step as f64).round().clamp(-lim, lim) as i32)).collect()
+            let fitted;
+            let vectors = match given {
+                Some(v) => v,
+                None => {
+                    fitted = fit(prev, o, level);
+                    &fitted[..]
+                }
+            };
+            assert_eq!(vectors.len(), g, "node vectors of another field level");
+            vectors.iter().map(|v| v.map(|x| (x / step as f64).round().clamp(-lim, lim) as i32)).collect()
         }
         None => vec![[0; 3]; g],
     };

@@ -13,7 +13,7 @@
 
 use crate::animation::Adjacency;
 use crate::container::{put_varint, read_varint, VarintError};
-use crate::field::{code_field, FieldModels};
+use crate::field::{code_field, FieldEnc, FieldModels};
 use crate::intcoder::IntModel;
 use crate::lattice::{round_div, within};
 use crate::rangecoder::{BitIo, Prob, RangeDecoder, RangeEncoder};
@@ -84,12 +84,15 @@ pub struct PredictScratch {
 }
 
 /// Encoder-side inputs of one predictive frame.
+#[derive(Clone, Copy)]
 pub struct PredictEnc<'a> {
     pub orig: &'a [[i32; 3]],
     pub r2: u32,
     pub predictor: u32,
     /// Level of the smooth motion field added to the base (0: none; `field.rs`).
     pub field: u32,
+    /// The field's node vectors at that level (`field::fit`), where the caller has them.
+    pub field_fit: Option<&'a [[f64; 3]]>,
 }
 
 /// Context from the decoded neighbours' residuals: their mean absolute residual per coordinate in
@@ -240,7 +243,14 @@ fn code_predict<L: Lanes>(
         return Err(format!("unknown field level {level}"));
     }
     let field = if level > 0 {
-        Some(code_field(io, prev, level, step, enc.as_ref().map(|e| e.orig), &mut models.field)?)
+        Some(code_field(
+            io,
+            prev,
+            level,
+            step,
+            enc.as_ref().map(|e| FieldEnc { orig: e.orig, fit: e.field_fit }),
+            &mut models.field,
+        )?)
     } else {
         None
     };
@@ -389,7 +399,10 @@ pub fn decode_predict(
 }
 
 /// Encoder: one predictive frame; returns its payload (in three lanes or one, by [`LANES_MIN`]) and
-/// the reconstruction.
+/// the reconstruction. `lanes_likely`: whether the payload is expected to reach [`LANES_MIN`]
+/// bytes; it only decides the work, not the result. When it is false the frame is coded in one
+/// lane first, and coded again in both layouts only if that reaches [`LANES_MIN`].
+#[allow(clippy::too_many_arguments)]
 pub fn encode_predict(
     prev: &[[i32; 3]],
     prev2: Option<&[[i32; 3]]>,
@@ -398,7 +411,19 @@ pub fn encode_predict(
     enc: PredictEnc<'_>,
     models: &mut PredictModels,
     scratch: &mut PredictScratch,
+    lanes_likely: bool,
 ) -> (Vec<u8>, Vec<[i32; 3]>) {
+    if !lanes_likely {
+        let start = models.clone();
+        let mut one = One(RangeEncoder::new());
+        let rec =
+            code_predict(&mut one, prev, prev2, adj, step, Some(enc), models, scratch).expect("encoder input in range");
+        let one = one.0.finish();
+        if one.len() < LANES_MIN {
+            return (one, rec);
+        }
+        *models = start;
+    }
     let mut both = Both { lanes: std::array::from_fn(|_| RangeEncoder::new()), one: RangeEncoder::new() };
     let rec =
         code_predict(&mut both, prev, prev2, adj, step, Some(enc), models, scratch).expect("encoder input in range");
@@ -628,6 +653,64 @@ mod tests {
                 assert_eq!(ctx_of(sum, n), ctx_of_q(4 * sum, n), "sum {sum}, n {n}");
             }
         }
+    }
+
+    /// The encoder's shortcuts decide its work, never its output: a frame coded in one lane first
+    /// (`lanes_likely` false) and a field coded from given node vectors give the same payload,
+    /// reconstruction and models as the plain path, for frames under and over [`LANES_MIN`].
+    #[test]
+    fn encoder_shortcuts_do_not_change_the_payload() {
+        let (rings, segments) = crate::synthetic::tube_shape(600);
+        let tri = crate::synthetic::tube_triangles(rings, segments);
+        let n = rings * segments;
+        let adj = Adjacency::new(n, &tri);
+        let snap = |t: f32| -> Vec<[i32; 3]> {
+            crate::synthetic::tube_frame(rings, segments, t).iter().map(|p| p.map(|x| (x * 4000.0) as i32)).collect()
+        };
+        let (prev2, prev) = (snap(0.0), snap(0.1));
+        let mut seed = 0x9e37_79b9u32;
+        let mut sizes = Vec::new();
+        for noise in [0, 40] {
+            // A translation codes to a few bytes (one lane), a moving, noisy tube to kilobytes
+            // (three lanes).
+            let moved =
+                if noise == 0 { prev.iter().map(|p| [p[0] + 30, p[1] - 20, p[2] + 10]).collect() } else { snap(0.2) };
+            let orig: Vec<[i32; 3]> = moved
+                .iter()
+                .map(|p| {
+                    p.map(|x| {
+                        seed ^= seed << 13;
+                        seed ^= seed >> 17;
+                        seed ^= seed << 5;
+                        x + (seed % (2 * noise + 1)) as i32 - noise as i32
+                    })
+                })
+                .collect();
+            for (predictor, field) in [(1, 0), (3, 0), (3, 2), (2, 3)] {
+                let fit = (field > 0).then(|| crate::field::fit(&prev, &orig, field));
+                let code = |lanes_likely: bool, given: bool| {
+                    let e = PredictEnc {
+                        orig: &orig,
+                        r2: 27,
+                        predictor,
+                        field,
+                        field_fit: if given { fit.as_deref() } else { None },
+                    };
+                    let mut m = PredictModels::default();
+                    let mut scratch = PredictScratch::default();
+                    let (payload, rec) =
+                        encode_predict(&prev, Some(&prev2), &adj, 7, e, &mut m, &mut scratch, lanes_likely);
+                    (payload, rec, format!("{:?}", m.resid))
+                };
+                let plain = code(true, false);
+                assert_eq!(code(false, false), plain, "one lane first, predictor {predictor}, field {field}");
+                assert_eq!(code(false, true), plain, "given fit, predictor {predictor}, field {field}");
+                assert_eq!(code(true, true), plain, "both, predictor {predictor}, field {field}");
+                sizes.push(plain.0.len());
+            }
+        }
+        // Both layouts were covered.
+        assert!(sizes.iter().any(|&l| l < LANES_MIN) && sizes.iter().any(|&l| l >= LANES_MIN), "sizes {sizes:?}");
     }
 
     #[test]
