@@ -71,9 +71,23 @@ pub fn fit_accumulate(cell: &CellGeom, order: &[u32], prev: &[[i32; 3]], orig: &
             (o[1] - p[1]).clamp(-D_CLAMP, D_CLAMP),
             (o[2] - p[2]).clamp(-D_CLAMP, D_CLAMP),
         ];
-        for (t, s) in sums.iter_mut().enumerate() {
-            *s = s.wrapping_add(term(t, &w, d));
+        // `term(t, ..)` for every t, in its order: the upper triangle row by row, then `b`, `d`, 1.
+        let mut t = 0;
+        for j in 0..8 {
+            for k in j..8 {
+                sums[t] = sums[t].wrapping_add((w[j] as u64 * w[k] as u64) as i64);
+                t += 1;
+            }
         }
+        for k in 0..8 {
+            for a in 0..3 {
+                sums[36 + 3 * k + a] = sums[36 + 3 * k + a].wrapping_add(w[k] as i64 * d[a] as i64);
+            }
+        }
+        for a in 0..3 {
+            sums[60 + a] = sums[60 + a].wrapping_add(d[a] as i64);
+        }
+        sums[63] = sums[63].wrapping_add(1);
     }
     sums
 }
@@ -162,6 +176,32 @@ mod tests {
                 assert_eq!(term(a_index(j, k), &w, [0; 3]), ((j + 1) * (k + 1)) as i64);
             }
         }
+    }
+
+    #[test]
+    fn sums_are_the_terms() {
+        // Random vertices in a cell, displacements past the clamp included.
+        let cell = CellGeom { origin: [-100, 40, 7], h: 9, start: 3, len: 40, _pad: [0; 2] };
+        let mut seed = 0x2545_f491u32;
+        let mut rnd = move |m: u32| {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            (seed % m) as i32
+        };
+        let prev: Vec<[i32; 3]> = (0..50).map(|_| [0, 1, 2].map(|a| cell.origin[a] + rnd(512))).collect();
+        let orig: Vec<[i32; 3]> = prev.iter().map(|p| p.map(|x| x + rnd(80_000) - 40_000)).collect();
+        let order: Vec<u32> = (0..50).rev().collect();
+        let mut want = [0i64; SUMS];
+        for &vi in &order[3..43] {
+            let (p, o) = (prev[vi as usize], orig[vi as usize]);
+            let w = weights16(local_coords(p, &cell));
+            let d = [0, 1, 2].map(|a| (o[a] - p[a]).clamp(-D_CLAMP, D_CLAMP));
+            for (t, s) in want.iter_mut().enumerate() {
+                *s = s.wrapping_add(term(t, &w, d));
+            }
+        }
+        assert_eq!(fit_accumulate(&cell, &order, &prev, &orig), want);
     }
 
     #[test]
