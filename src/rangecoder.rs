@@ -69,14 +69,13 @@ impl Prob {
         COST[if bit { PROB_ONE as usize - p } else { p }] as u32
     }
 
-    #[inline]
-    fn update(&mut self, bit: bool) {
+    /// Adapts toward the bit just coded, given as a mask (all ones for 1), without a branch.
+    #[inline(always)]
+    fn update(&mut self, mask: u32) {
         let p = self.0 as u32;
-        if bit {
-            self.0 = (p - (p >> ADAPT_SHIFT)) as u16;
-        } else {
-            self.0 = (p + ((PROB_ONE - p) >> ADAPT_SHIFT)) as u16;
-        }
+        let up = p + ((PROB_ONE - p) >> ADAPT_SHIFT);
+        let down = p - (p >> ADAPT_SHIFT);
+        self.0 = ((up & !mask) | (down & mask)) as u16;
     }
 }
 
@@ -128,21 +127,22 @@ impl RangeEncoder {
         self.low = (self.low & 0x00FF_FFFF) << 8;
     }
 
-    /// Codes one bit with an adaptive context.
+    /// Codes one bit with an adaptive context. Branch-free up to the renormalisation, like the
+    /// decoder's (the bits an encoder codes are as unpredictable as the ones a decoder reads); one
+    /// shift is always enough, as there.
     #[inline]
     pub fn bit(&mut self, prob: &mut Prob, bit: bool) {
-        let bound = (self.range >> PROB_BITS) * prob.0 as u32;
-        if bit {
-            self.low += bound as u64;
-            self.range -= bound;
-        } else {
-            self.range = bound;
-        }
-        prob.update(bit);
-        while self.range < TOP {
+        let p = prob.0 as u32;
+        let bound = (self.range >> PROB_BITS) * p;
+        let mask = (bit as u32).wrapping_neg();
+        self.low += (bound & mask) as u64;
+        self.range = (bound & !mask) | ((self.range - bound) & mask);
+        prob.update(mask);
+        if self.range < TOP {
             self.range <<= 8;
             self.shift_low();
         }
+        debug_assert!(self.range >= TOP);
     }
 
     /// Codes the low `nbits` bits of `value` with probability one half each (no context).
@@ -239,9 +239,7 @@ impl<'a> RangeDecoder<'a> {
         let mask = (bit as u32).wrapping_neg();
         self.code -= bound & mask;
         self.range = (bound & !mask) | ((self.range - bound) & mask);
-        let up = p + ((PROB_ONE - p) >> ADAPT_SHIFT);
-        let down = p - (p >> ADAPT_SHIFT);
-        prob.0 = ((up & !mask) | (down & mask)) as u16;
+        prob.update(mask);
         self.normalize();
         bit
     }
