@@ -190,27 +190,24 @@ fn choose_residual(e: &PredictEnc<'_>, v: usize, pred: [i32; 3], step: i32, mode
     }
     let at = |r: [i32; 3]| [pred[0] + r[0] * step, pred[1] + r[1] * step, pred[2] + r[2] * step];
     debug_assert!(within(at(r), o, e.r2));
-    // Cost: the bits the residual models would spend now (then the smaller magnitude sum).
-    let cost = |c: [i32; 3]| {
-        let bits: u32 = (0..3).map(|a| models[a].cost(c[a])).sum();
-        (bits, c.iter().map(|x| x.unsigned_abs()).sum::<u32>())
-    };
+    // Cost: the bits the residual models would spend now (then the smaller magnitude sum). Each
+    // axis has two values, its residual and that one step toward zero: their bits once each.
+    let toward = r.map(|x| x - x.signum());
+    let bits: [[u32; 2]; 3] = std::array::from_fn(|a| [models[a].cost(r[a]), models[a].cost(toward[a])]);
     let mut best = r;
-    let mut best_cost = cost(r);
+    let mut best_cost = (bits[0][0] + bits[1][0] + bits[2][0], r.iter().map(|x| x.unsigned_abs()).sum::<u32>());
     for mask in 1..8u32 {
-        let mut c = r;
-        let mut changed = false;
-        for a in 0..3 {
-            if mask & (1 << a) != 0 && c[a] != 0 {
-                c[a] -= c[a].signum();
-                changed = true;
-            }
-        }
-        if !changed {
+        // Axes that move: those in the mask whose residual is not zero already.
+        let moved: [bool; 3] = std::array::from_fn(|a| mask & (1 << a) != 0 && r[a] != 0);
+        if !moved.contains(&true) {
             continue;
         }
+        let c: [i32; 3] = std::array::from_fn(|a| if moved[a] { toward[a] } else { r[a] });
         if within(at(c), o, e.r2) {
-            let k = cost(c);
+            let k = (
+                (0..3).map(|a| bits[a][moved[a] as usize]).sum::<u32>(),
+                c.iter().map(|x| x.unsigned_abs()).sum::<u32>(),
+            );
             if k < best_cost {
                 best = c;
                 best_cost = k;
