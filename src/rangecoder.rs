@@ -101,7 +101,9 @@ impl RangeEncoder {
         RangeEncoder { low: 0, range: u32::MAX, cache: 0, cache_size: 1, out: Vec::new(), first: true }
     }
 
-    #[inline]
+    /// Out of line: it runs once per output byte, and inlined it would keep [`RangeEncoder::bit`]
+    /// from being inlined into every coder.
+    #[inline(never)]
     fn shift_low(&mut self) {
         if self.low < 0xFF00_0000 || self.low >= 1 << 32 {
             let carry = (self.low >> 32) as u8;
@@ -130,7 +132,7 @@ impl RangeEncoder {
     /// Codes one bit with an adaptive context. Branch-free up to the renormalisation, like the
     /// decoder's (the bits an encoder codes are as unpredictable as the ones a decoder reads); one
     /// shift is always enough, as there.
-    #[inline]
+    #[inline(always)]
     pub fn bit(&mut self, prob: &mut Prob, bit: bool) {
         let p = prob.0 as u32;
         let bound = (self.range >> PROB_BITS) * p;
