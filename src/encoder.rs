@@ -18,7 +18,7 @@ use crate::field::{fit as field_fit, MAX_LEVEL as FIELD_LEVELS};
 use crate::intra::{code_intra, intra_quantize, IntraEnc, IntraModels, INTRA_PREDICTORS};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
-use crate::predict::{code_twins, encode_predict, PredictEnc, PredictModels, PredictScratch, LANES_MIN};
+use crate::predict::{code_twins, encode_predict, LaneHint, PredictEnc, PredictModels, PredictScratch};
 use crate::rangecoder::RangeEncoder;
 
 /// The guaranteed maximum error, as users state it.
@@ -603,8 +603,7 @@ struct IntervalCoder {
     /// Keep each frame's reconstruction in its [`CodedFrame`].
     keep: bool,
     /// Per predictive candidate (predictor + 4 x field level), its bytes in the last frame (0: not
-    /// tried yet): whether it is likely to reach three lanes (`encode_predict`; it decides the
-    /// work, not the bytes).
+    /// tried yet), for its [`LaneHint`] (which decides the work, not the bytes).
     cand_len: [usize; 16],
 }
 
@@ -677,19 +676,10 @@ impl IntervalCoder {
                                         field_fit: fit.as_deref(),
                                     };
                                     let mut scratch = PredictScratch::default();
-                                    // Three lanes are likely unless this candidate was well under
-                                    // them last frame (a wrong "unlikely" codes the frame twice).
-                                    let lanes_likely = cand_len[key] == 0 || cand_len[key] * 4 >= LANES_MIN * 3;
-                                    let (payload, rec) = encode_predict(
-                                        prev,
-                                        prev2,
-                                        ctx.adj,
-                                        step,
-                                        e,
-                                        &mut m,
-                                        &mut scratch,
-                                        lanes_likely,
-                                    );
+                                    // Which layouts to code first, from this candidate's last frame.
+                                    let hint = LaneHint::after(cand_len[key]);
+                                    let (payload, rec) =
+                                        encode_predict(prev, prev2, ctx.adj, step, e, &mut m, &mut scratch, hint);
                                     (payload, rec, m, key)
                                 })
                                 .collect::<Vec<_>>()

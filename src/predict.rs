@@ -395,10 +395,44 @@ pub fn decode_predict(
     }
 }
 
+/// How an encoder expects a predictive frame's payload to come out: it decides the work of
+/// [`encode_predict`], never its result.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LaneHint {
+    /// Well under [`LANES_MIN`]: coded in one lane first, and again in both layouts only if that
+    /// reaches it.
+    One,
+    /// Near [`LANES_MIN`], or unknown: coded in both layouts at once.
+    Both,
+    /// Well over: coded in three lanes only, kept when they come to at least [`THREE_ALONE`]
+    /// bytes, and coded again in both layouts otherwise. Above that length the one-lane coding
+    /// cannot be under `LANES_MIN`: it makes the same decisions at the same probabilities, so the
+    /// streams differ only by their flushes and lengths (under 25 bytes together) and by the
+    /// coder's truncation, which costs under 0.04 bits per bit coded. (Were it ever wrong, the
+    /// payload would still decode the same, being three lanes of `LANES_MIN` bytes or more.)
+    Three,
+}
+
+/// Three lanes of at least this many bytes are kept without the one-lane coding ([`LaneHint`]).
+const THREE_ALONE: usize = LANES_MIN + LANES_MIN / 4;
+
+impl LaneHint {
+    /// The hint for a candidate whose payload was `last` bytes in the previous frame (0: none).
+    pub fn after(last: usize) -> LaneHint {
+        if last == 0 {
+            LaneHint::Both
+        } else if last * 4 < LANES_MIN * 3 {
+            LaneHint::One
+        } else if last * 2 >= LANES_MIN * 3 {
+            LaneHint::Three
+        } else {
+            LaneHint::Both
+        }
+    }
+}
+
 /// Encoder: one predictive frame; returns its payload (in three lanes or one, by [`LANES_MIN`]) and
-/// the reconstruction. `lanes_likely`: whether the payload is expected to reach [`LANES_MIN`]
-/// bytes; it only decides the work, not the result. When it is false the frame is coded in one
-/// lane first, and coded again in both layouts only if that reaches [`LANES_MIN`].
+/// the reconstruction, the same whatever `hint` says.
 #[allow(clippy::too_many_arguments)]
 pub fn encode_predict(
     prev: &[[i32; 3]],
@@ -408,18 +442,32 @@ pub fn encode_predict(
     enc: PredictEnc<'_>,
     models: &mut PredictModels,
     scratch: &mut PredictScratch,
-    lanes_likely: bool,
+    hint: LaneHint,
 ) -> (Vec<u8>, Vec<[i32; 3]>) {
-    if !lanes_likely {
-        let start = models.clone();
-        let mut one = One(RangeEncoder::new());
-        let rec =
-            code_predict(&mut one, prev, prev2, adj, step, Some(enc), models, scratch).expect("encoder input in range");
-        let one = one.0.finish();
-        if one.len() < LANES_MIN {
-            return (one, rec);
+    let start = (hint != LaneHint::Both).then(|| models.clone());
+    match hint {
+        LaneHint::One => {
+            let mut one = One(RangeEncoder::new());
+            let rec = code_predict(&mut one, prev, prev2, adj, step, Some(enc), models, scratch)
+                .expect("encoder input in range");
+            let one = one.0.finish();
+            if one.len() < LANES_MIN {
+                return (one, rec);
+            }
         }
-        *models = start;
+        LaneHint::Three => {
+            let mut lanes: [RangeEncoder; 3] = std::array::from_fn(|_| RangeEncoder::new());
+            let rec = code_predict(&mut lanes, prev, prev2, adj, step, Some(enc), models, scratch)
+                .expect("encoder input in range");
+            let joined = join_lanes(lanes.map(RangeEncoder::finish));
+            if joined.len() >= THREE_ALONE {
+                return (joined, rec);
+            }
+        }
+        LaneHint::Both => {}
+    }
+    if let Some(m) = start {
+        *models = m;
     }
     let mut both = Both { lanes: std::array::from_fn(|_| RangeEncoder::new()), one: RangeEncoder::new() };
     let rec =
@@ -652,12 +700,13 @@ mod tests {
         }
     }
 
-    /// The encoder's shortcuts decide its work, never its output: a frame coded in one lane first
-    /// (`lanes_likely` false) and a field coded from given node vectors give the same payload,
-    /// reconstruction and models as the plain path, for frames under and over [`LANES_MIN`].
+    /// The encoder's shortcuts decide its work, never its output: a frame coded in one lane or in
+    /// three lanes first ([`LaneHint`]) and a field coded from given node vectors give the same
+    /// payload, reconstruction and models as the plain path, for frames under and over
+    /// [`LANES_MIN`].
     #[test]
     fn encoder_shortcuts_do_not_change_the_payload() {
-        let (rings, segments) = crate::synthetic::tube_shape(600);
+        let (rings, segments) = crate::synthetic::tube_shape(1500);
         let tri = crate::synthetic::tube_triangles(rings, segments);
         let n = rings * segments;
         let adj = Adjacency::new(n, &tri);
@@ -685,7 +734,7 @@ mod tests {
                 .collect();
             for (predictor, field) in [(1, 0), (3, 0), (3, 2), (2, 3)] {
                 let fit = (field > 0).then(|| crate::field::fit(&prev, &orig, field));
-                let code = |lanes_likely: bool, given: bool| {
+                let code = |hint: LaneHint, given: bool| {
                     let e = PredictEnc {
                         orig: &orig,
                         r2: 27,
@@ -695,19 +744,20 @@ mod tests {
                     };
                     let mut m = PredictModels::default();
                     let mut scratch = PredictScratch::default();
-                    let (payload, rec) =
-                        encode_predict(&prev, Some(&prev2), &adj, 7, e, &mut m, &mut scratch, lanes_likely);
+                    let (payload, rec) = encode_predict(&prev, Some(&prev2), &adj, 7, e, &mut m, &mut scratch, hint);
                     (payload, rec, format!("{:?}", m.resid))
                 };
-                let plain = code(true, false);
-                assert_eq!(code(false, false), plain, "one lane first, predictor {predictor}, field {field}");
-                assert_eq!(code(false, true), plain, "given fit, predictor {predictor}, field {field}");
-                assert_eq!(code(true, true), plain, "both, predictor {predictor}, field {field}");
+                let plain = code(LaneHint::Both, false);
+                for hint in [LaneHint::One, LaneHint::Three] {
+                    assert_eq!(code(hint, false), plain, "{hint:?} first, predictor {predictor}, field {field}");
+                }
+                assert_eq!(code(LaneHint::One, true), plain, "given fit, predictor {predictor}, field {field}");
+                assert_eq!(code(LaneHint::Both, true), plain, "both, predictor {predictor}, field {field}");
                 sizes.push(plain.0.len());
             }
         }
-        // Both layouts were covered.
-        assert!(sizes.iter().any(|&l| l < LANES_MIN) && sizes.iter().any(|&l| l >= LANES_MIN), "sizes {sizes:?}");
+        // One lane, and three lanes long enough to be kept alone, were both covered.
+        assert!(sizes.iter().any(|&l| l < LANES_MIN) && sizes.iter().any(|&l| l >= THREE_ALONE), "sizes {sizes:?}");
     }
 
     #[test]
