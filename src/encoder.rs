@@ -658,9 +658,9 @@ impl IntervalCoder {
                 let run_predict = || {
                     // Predictor x field level, all tried (in parallel on the CPU). The field's fit
                     // at a level is the same for every predictor: fit once per level, then code the
-                    // predictors with it. Ties go to the first in (predictor, level) order.
+                    // predictors with it.
                     let ps: &[u32] = if prev2.is_some() { &[1, 2, 3] } else { &[1] };
-                    let cands: Vec<_> = (0..=FIELD_LEVELS)
+                    (0..=FIELD_LEVELS)
                         .into_par_iter()
                         .flat_map_iter(|field| {
                             let fit = (field > 0).then(|| field_fit(prev, orig, field));
@@ -684,10 +684,7 @@ impl IntervalCoder {
                                 })
                                 .collect::<Vec<_>>()
                         })
-                        .collect();
-                    let lens: Vec<(usize, usize)> = cands.iter().map(|c| (c.3, c.0.len())).collect();
-                    let best = cands.into_iter().min_by_key(|c| (c.0.len(), c.3 % 4, c.3 / 4)).unwrap();
-                    (best, lens)
+                        .collect::<Vec<_>>()
                 };
                 let want_octree = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Octree);
                 let want_delta = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Delta);
@@ -707,11 +704,13 @@ impl IntervalCoder {
                     let o = want_octree.then(|| run_octree(backend));
                     (o, (want_delta.then(|| run_delta(backend)), want_predict.then(run_predict)))
                 };
-                let predict = predict.map(|(best, lens)| {
-                    for (key, len) in lens {
-                        self.cand_len[key] = len;
+                // Every candidate's size for the next frame's hints; the smallest kept, ties to the
+                // first in (predictor, level) order.
+                let predict = predict.map(|cands| {
+                    for c in &cands {
+                        self.cand_len[c.3] = c.0.len();
                     }
-                    best
+                    cands.into_iter().min_by_key(|c| (c.0.len(), c.3 % 4, c.3 / 4)).unwrap()
                 });
                 let mut stats = FrameStats {
                     octree_bytes: octree.as_ref().map(|o| o.0.len()),

@@ -714,24 +714,15 @@ mod tests {
             crate::synthetic::tube_frame(rings, segments, t).iter().map(|p| p.map(|x| (x * 4000.0) as i32)).collect()
         };
         let (prev2, prev) = (snap(0.0), snap(0.1));
-        let mut seed = 0x9e37_79b9u32;
+        let mut rnd = crate::test_rng::lcg(7);
         let mut sizes = Vec::new();
         for noise in [0, 40] {
             // A translation codes to a few bytes (one lane), a moving, noisy tube to kilobytes
             // (three lanes).
             let moved =
                 if noise == 0 { prev.iter().map(|p| [p[0] + 30, p[1] - 20, p[2] + 10]).collect() } else { snap(0.2) };
-            let orig: Vec<[i32; 3]> = moved
-                .iter()
-                .map(|p| {
-                    p.map(|x| {
-                        seed ^= seed << 13;
-                        seed ^= seed >> 17;
-                        seed ^= seed << 5;
-                        x + (seed % (2 * noise + 1)) as i32 - noise as i32
-                    })
-                })
-                .collect();
+            let orig: Vec<[i32; 3]> =
+                moved.iter().map(|p| p.map(|x| x + rnd(2 * noise + 1) as i32 - noise as i32)).collect();
             for (predictor, field) in [(1, 0), (3, 0), (3, 2), (2, 3)] {
                 let fit = (field > 0).then(|| crate::field::fit(&prev, &orig, field));
                 let code = |hint: LaneHint, given: bool| {

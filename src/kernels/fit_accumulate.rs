@@ -182,13 +182,8 @@ mod tests {
     fn sums_are_the_terms() {
         // Random vertices in a cell, displacements past the clamp included.
         let cell = CellGeom { origin: [-100, 40, 7], h: 9, start: 3, len: 40, _pad: [0; 2] };
-        let mut seed = 0x2545_f491u32;
-        let mut rnd = move |m: u32| {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            (seed % m) as i32
-        };
+        let mut lcg = crate::test_rng::lcg(3);
+        let mut rnd = move |m: u64| lcg(m) as i32;
         let prev: Vec<[i32; 3]> = (0..50).map(|_| [0, 1, 2].map(|a| cell.origin[a] + rnd(512))).collect();
         let orig: Vec<[i32; 3]> = prev.iter().map(|p| p.map(|x| x + rnd(80_000) - 40_000)).collect();
         let order: Vec<u32> = (0..50).rev().collect();
