@@ -178,8 +178,7 @@ struct EdgePairs<'a> {
 impl Pairs<[u32; 2]> for EdgePairs<'_> {
     fn each(&self, mut f: impl FnMut(usize, [u32; 2])) {
         for t in self.triangles {
-            let proper = t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| (x as usize) < self.n);
-            if proper {
+            if proper(t, self.n) {
                 for e in 0..3 {
                     let (x, y, z) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
                     f(x.min(y) as usize, [x.max(y), z]);
@@ -187,6 +186,11 @@ impl Pairs<[u32; 2]> for EdgePairs<'_> {
             }
         }
     }
+}
+
+/// Whether `t` has three distinct corners, all below `n`.
+fn proper(t: &[u32; 3], n: usize) -> bool {
+    t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && t.iter().all(|&x| (x as usize) < n)
 }
 
 /// The pairs of a clonable iterator.
@@ -291,9 +295,139 @@ impl Slots {
 impl Adjacency {
     pub fn new(vertex_count: usize, triangles: &[[u32; 3]]) -> Self {
         let n = vertex_count;
+        if triangles.iter().all(|t| proper(t, n)) {
+            return Adjacency::from_proper(n, triangles);
+        }
         let mut adj = Adjacency::from_pairs(n, TrianglePairs { n, triangles });
         (adj.par_start, adj.par) = parallelograms(n, triangles);
         adj
+    }
+
+    /// [`Adjacency::new`] of a triangle list whose triangles are all proper (three distinct corners,
+    /// all below `n`: every mesh a decoder reads, in practice), in one pass over the triangles'
+    /// edges grouped by their lower end, with no comparison sort. Row `p`'s edges `[q, third]` come
+    /// in ascending `q`, in runs of one `q` each: the distinct `q`s are `p`'s neighbours above it,
+    /// in order, and `p` is a neighbour below each `q` (the rows are visited in ascending order, so
+    /// these arrive sorted too, and all of row `p`'s are there when it is visited). A run's third
+    /// corners are its edge's triangles: each `v > q` among them has the parallelograms `[p, q, c]`
+    /// of the `c < v`. For each `v` they are found in ascending `[p, q, c]` order, each once, so
+    /// they need no sort either. Same result as the general path (tested).
+    fn from_proper(n: usize, triangles: &[[u32; 3]]) -> Adjacency {
+        // Each edge `{p, q}`, `p < q`, of each triangle with its third corner: grouped by `q`
+        // (counting sort), then dealt out to rows by `p` in ascending `q`, so each row is sorted by
+        // `q`. Both counts: `lo` by lower end, `hi` by upper end (also the room for the neighbours
+        // below each vertex, duplicates included).
+        let mut lo = vec![0u32; n + 1];
+        let mut hi = vec![0u32; n + 1];
+        for t in triangles {
+            for e in 0..3 {
+                let (x, y) = (t[e], t[(e + 1) % 3]);
+                lo[x.min(y) as usize + 1] += 1;
+                hi[x.max(y) as usize + 1] += 1;
+            }
+        }
+        for r in 0..n {
+            lo[r + 1] += lo[r];
+            hi[r + 1] += hi[r];
+        }
+        let total = lo[n] as usize;
+        let mut fill = hi.clone();
+        let mut by_hi = vec![[0u32; 2]; total];
+        for t in triangles {
+            for e in 0..3 {
+                let (x, y, z) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
+                let f = &mut fill[x.max(y) as usize];
+                by_hi[*f as usize] = [x.min(y), z];
+                *f += 1;
+            }
+        }
+        fill.copy_from_slice(&lo);
+        let mut by_lo = vec![[0u32; 2]; total];
+        for q in 0..n {
+            for &[p, z] in &by_hi[hi[q] as usize..hi[q + 1] as usize] {
+                let f = &mut fill[p as usize];
+                by_lo[*f as usize] = [q as u32, z];
+                *f += 1;
+            }
+        }
+        drop(fill);
+        drop(by_hi);
+        let mut lower = vec![0u32; total];
+        let mut lower_len = vec![0u32; n];
+        let pad = n as u32;
+        let mut start = vec![0u32; n + 1];
+        let mut below = vec![0u32; n];
+        // Room for a closed mesh's rows (each edge twice, and on two triangles); an open one grows it.
+        let mut list = Vec::with_capacity(total);
+        let mut slots = Vec::with_capacity(n);
+        // About one per triangle in a closed mesh.
+        let mut found: Vec<(u32, [u32; 3])> = Vec::with_capacity(triangles.len());
+        let mut thirds: Vec<u32> = Vec::new();
+        for p in 0..n {
+            // Row `p`: its neighbours below it (complete: they come from the rows before it), then
+            // those above it, from its own edges.
+            let e = lower_len[p] as usize;
+            let row_start = list.len();
+            list.extend_from_slice(&lower[hi[p] as usize..][..e]);
+            for run in by_lo[lo[p] as usize..lo[p + 1] as usize].chunk_by(|x, y| x[0] == y[0]) {
+                let q = run[0][0];
+                list.push(q);
+                let qi = q as usize;
+                lower[hi[qi] as usize + lower_len[qi] as usize] = p as u32;
+                lower_len[qi] += 1;
+                // The edge's triangles: their third corners `c`, each once (repeated triangles
+                // repeat them), give every `v > q` among them the parallelograms `[p, q, c]` of the
+                // `c < v`, ascending; only the first `MAX_PARALLELOGRAMS` can be kept.
+                match *run {
+                    [_] => {}
+                    [[_, x], [_, y]] => {
+                        let (c, v) = (x.min(y), x.max(y));
+                        if v > q && c != v {
+                            found.push((v, [p as u32, q, c]));
+                        }
+                    }
+                    _ => {
+                        thirds.clear();
+                        thirds.extend(run.iter().map(|&[_, z]| z));
+                        thirds.sort_unstable();
+                        thirds.dedup();
+                        for (i, &v) in thirds.iter().enumerate().filter(|&(_, &v)| v > q) {
+                            for &c in &thirds[..i.min(MAX_PARALLELOGRAMS)] {
+                                found.push((v, [p as u32, q, c]));
+                            }
+                        }
+                    }
+                }
+            }
+            let r = &list[row_start..];
+            let l = r.len();
+            let fits = e <= Slots::EARLIER && l <= Slots::ALL;
+            let (e8, l8) = if fits { (e, l) } else { (0, 0) };
+            slots.push(Slots {
+                earlier: std::array::from_fn(|i| if i < e8 { r[i] } else { pad }),
+                all: std::array::from_fn(|i| if i < l8 { r[i] } else { pad }),
+                fits,
+                below: e8 as u8,
+                len: l8 as u8,
+            });
+            below[p] = (row_start + e) as u32;
+            start[p + 1] = list.len() as u32;
+        }
+        list.shrink_to_fit();
+        drop((by_lo, lower, lower_len));
+        let (fs, mut fl) = csr(n, &IterPairs(found.iter().map(|&(v, abc)| (v as usize, abc))));
+        let mut par_start = vec![0u32; n + 1];
+        let mut w = 0usize;
+        for v in 0..n {
+            let (a, b) = (fs[v] as usize, fs[v + 1] as usize);
+            for i in a..b.min(a + MAX_PARALLELOGRAMS) {
+                fl[w] = fl[i];
+                w += 1;
+            }
+            par_start[v + 1] = w as u32;
+        }
+        fl.truncate(w);
+        Adjacency { start, below, list, slots, par_start, par: fl }
     }
 
     /// The parallelograms that predict `v` from vertices before it: each `[a, b, c]` has
@@ -386,6 +520,7 @@ impl Adjacency {
         }
         list.truncate(w);
         list.shrink_to_fit();
+        list.shrink_to_fit();
         Adjacency { start, below, list, slots, par_start: Vec::new(), par: Vec::new() }
     }
 
@@ -443,14 +578,22 @@ mod tests {
         // edge {0, 1} (with repeats), so that one edge has more parallelograms than are kept.
         let fan: Vec<[u32; 3]> = (1..60).map(|i| [0, i, i + 1]).chain((1..60).map(|i| [0, i + 1, i])).collect();
         let book: Vec<[u32; 3]> = (0..40).map(|i| [0, 1, 2 + (i * 7) % 23]).collect();
-        for (seed, n, count) in
-            [(1, 12, 40), (2, 50, 300), (3, 200, 900), (4, 7, 200), (5, 1, 3), (6, 30, 0), (0, 61, 0), (0, 25, 1)]
+        // Each random mesh twice: as drawn, and with only its proper triangles (three distinct
+        // corners in range), which `Adjacency::new` builds another way.
+        let cases =
+            [(1, 12, 40), (2, 50, 300), (3, 200, 900), (4, 7, 200), (5, 1, 3), (6, 30, 0), (0, 61, 0), (0, 25, 1)];
+        let mut paths = [0; 2];
+        for (seed, n, count, only_proper) in cases.into_iter().flat_map(|(s, n, c)| [(s, n, c, false), (s, n, c, true)])
         {
-            let tris = match (seed, count) {
+            let mut tris = match (seed, count) {
                 (0, 0) => fan.clone(),
                 (0, _) => book.clone(),
                 _ => random_triangles(seed, n, count),
             };
+            if only_proper {
+                tris.retain(|t| proper(t, n as usize));
+            }
+            paths[tris.iter().all(|t| proper(t, n as usize)) as usize] += 1;
             let n = n as usize;
             let adj = Adjacency::new(n, &tris);
             let ok = |x: u32| (x as usize) < n;
@@ -493,7 +636,8 @@ mod tests {
                 assert_eq!(adj.parallelograms(v), &want[..], "seed {seed} vertex {v}");
             }
         }
-        assert!(found > 500, "{found} parallelograms: the meshes share too few edges to test");
+        assert!(found > 1000, "{found} parallelograms: the meshes share too few edges to test");
+        assert!(paths[0] >= 4 && paths[1] >= 8, "meshes by path (general, proper): {paths:?}");
     }
 
     #[test]

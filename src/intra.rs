@@ -67,15 +67,13 @@ pub fn code_intra<B: BitIo>(
     let mut was_copy = false;
     for v in 0..vertex_count {
         let mut sum = [0i64; 3];
-        let mut n = 0i64;
-        for &nb in adj.neighbours(v) {
-            if (nb as usize) < v {
-                for a in 0..3 {
-                    sum[a] += q[nb as usize][a] as i64;
-                }
-                n += 1;
+        let (row, below) = adj.row(v);
+        for &nb in &row[..below] {
+            for a in 0..3 {
+                sum[a] += q[nb as usize][a] as i64;
             }
         }
+        let n = below as i64;
         let par = if predictor > 0 { adj.parallelograms(v) } else { &[] };
         let ctx = if !par.is_empty() { 2 } else { (n > 0) as usize };
         let pred: [i32; 3] = if !par.is_empty() {
