@@ -154,23 +154,55 @@ fn reseal_header(b: &mut [u8]) {
     b[12 + hl..16 + hl].copy_from_slice(&c.to_le_bytes());
 }
 
+/// FNV-1a over the decoded float32 bits.
+fn digest(frames: &[Vec<[f32; 3]>]) -> u64 {
+    frames
+        .iter()
+        .flatten()
+        .flatten()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, x| (h ^ x.to_bits() as u64).wrapping_mul(0x100_0000_01b3))
+}
+
+/// Streams written by the last version-5 build (a3f768b), in `tests/data`, and the digest of what
+/// that build decoded from them: a later build must decode the same bits. They cover every frame
+/// kind, three-lane predictive frames, key-frame intervals and a real mesh's triangle list.
+const FORMAT5: [(&str, u64); 5] = [
+    ("lanes-v5.hym", 0x8d48_aca8_0cbd_b792),
+    ("bend-v5.hym", 0x8896_656a_595d_1f82),
+    ("octree-v5.hym", 0xe209_8437_bc4b_42ac),
+    ("delta-v5.hym", 0xd408_2bbd_0ae8_164b),
+    ("fox-walk-0.1-v5.hym", 0xabda_d9ab_5104_30ae),
+];
+
+fn fixture(name: &str) -> Vec<u8> {
+    let p = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read(&p).unwrap_or_else(|e| panic!("{p}: {e}"))
+}
+
 #[test]
 fn format_versions_read_and_refused() {
-    // A stream whose predictive frames are all under LANES_MIN bytes is, as version 3 (where every
-    // predictive frame is one lane), the same stream: it decodes to the same frames.
-    // Its triangles' candidates all lie among the newest 64 open edges, so as version 4 (where they
-    // were looked for among all) it is the same stream too.
-    let (_, bytes) = sample(0);
-    let dec = Decoder::new(bytes.clone()).unwrap();
-    assert_eq!(dec.header().version, 5);
-    assert!(dec.frames().iter().all(|e| (e.len as usize) < hymesh::internals::LANES_MIN));
-    let want = Decoder::new(bytes.clone()).unwrap().decode_all().unwrap();
-    for old in [3u16, 4] {
-        let mut dec = Decoder::new(with_version(&bytes, old)).unwrap();
-        assert_eq!(dec.header().version, old);
-        assert_eq!(dec.triangles(), want.triangles.as_slice());
-        assert_eq!(dec.decode_all().unwrap().frames, want.frames);
+    for (name, want) in FORMAT5 {
+        let bytes = fixture(name);
+        let mut dec = Decoder::new(bytes.clone()).unwrap();
+        assert_eq!(dec.header().version, 5, "{name}");
+        let out = dec.decode_all().unwrap();
+        assert_eq!(digest(&out.frames), want, "{name} decodes to other bits than version 5's decoder wrote");
+        // Its frames are all under LANES_MIN bytes: as version 3 (where every predictive frame is
+        // one lane) it is the same stream. Its triangles' candidates all lie among the newest 64
+        // open edges, so as version 4 (where they were looked for among all) it is the same too.
+        if name == "bend-v5.hym" {
+            assert!(dec.frames().iter().all(|e| (e.len as usize) < hymesh::internals::LANES_MIN));
+            for old in [3u16, 4] {
+                let mut dec = Decoder::new(with_version(&bytes, old)).unwrap();
+                assert_eq!(dec.header().version, old);
+                assert_eq!(dec.triangles(), out.triangles.as_slice());
+                assert_eq!(digest(&dec.decode_all().unwrap().frames), want, "{name} as version {old}");
+            }
+        }
     }
+    // This build writes version 5.
+    let (_, bytes) = sample(0);
+    assert_eq!(Decoder::new(bytes.clone()).unwrap().header().version, 5);
     for v in [1u16, 2, 6, 0xFFFF] {
         let e = Decoder::new(with_version(&bytes, v)).err().unwrap().to_string();
         assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 5"), "{e}");
