@@ -12,7 +12,7 @@ use crate::intra::{code_intra, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, OctreeModels};
 use crate::predict::{code_twins, decode_predict, PredictModels, PredictScratch};
-use crate::rangecoder::RangeDecoder;
+use crate::rangecoder::{RangeDecoder, RangeDecoder32, RangeDecoderOf};
 
 struct State {
     next: usize,
@@ -75,10 +75,14 @@ impl Decoder {
         if crc(tb) != layout.triangles_crc {
             return Err(Error::corrupt(layout.triangles_offset, None, "triangle block checksum mismatch"));
         }
-        let mut rd = RangeDecoder::new(tb);
         let walk = if h.version >= 5 { NearWalk::Capped } else { NearWalk::Uncapped };
-        let triangles = code_triangles(&mut rd, h.triangle_count as usize, h.vertex_count as usize, None, walk)
-            .map_err(|m| Error::corrupt(layout.triangles_offset, None, m))?;
+        let (tc, vc) = (h.triangle_count as usize, h.vertex_count as usize);
+        let triangles = if h.version >= 6 {
+            code_triangles(&mut RangeDecoder::new(tb), tc, vc, None, walk)
+        } else {
+            code_triangles(&mut RangeDecoder32::new(tb), tc, vc, None, walk)
+        }
+        .map_err(|m| Error::corrupt(layout.triangles_offset, None, m))?;
         let adj = Adjacency::new(h.vertex_count as usize, &triangles);
         let lattice = Lattice { origin: h.lattice_origin, unit: h.lattice_unit, r2: h.lattice_r2 };
         Ok(Decoder { bytes, layout, triangles, adj, lattice, state: None, recovery })
@@ -191,13 +195,22 @@ impl Decoder {
 
     /// Decodes frame `f` into the state (which must be at `f`, or `f` must be a key frame).
     fn step(&mut self, f: usize) -> Result<()> {
+        if self.layout.header.version >= 6 {
+            self.step_with::<true>(f)
+        } else {
+            self.step_with::<false>(f)
+        }
+    }
+
+    /// [`Decoder::step`] with the stream's range coder (`WIDE`: version 6 on).
+    fn step_with<const WIDE: bool>(&mut self, f: usize) -> Result<()> {
         if let Err(err) = self.check_frame(f) {
             self.state = None;
             return Err(err);
         }
         let e = self.layout.frames[f];
         let payload = &self.bytes[e.offset as usize..][..e.len as usize];
-        let mut rd = RangeDecoder::new(payload);
+        let mut rd = RangeDecoderOf::<WIDE>::new(payload);
         let v = self.vertex_count();
         // An inter frame updates the state in place (it holds every adaptive model, kilobytes that
         // a move per frame would copy).
@@ -228,7 +241,7 @@ impl Decoder {
                         let step = self.lattice.intra_step();
                         let (p2, models, scratch) = (s.prev2.as_deref(), &mut s.predict, &mut s.scratch);
                         let lanes = self.layout.header.version >= 4;
-                        decode_predict(payload, lanes, &s.prev, p2, &self.adj, step, models, scratch)
+                        decode_predict::<WIDE>(payload, lanes, &s.prev, p2, &self.adj, step, models, scratch)
                     }
                 };
                 rec.map(|rec| {

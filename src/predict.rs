@@ -16,7 +16,7 @@ use crate::container::{put_varint, read_varint, VarintError};
 use crate::field::{code_field, FieldEnc, FieldModels};
 use crate::intcoder::IntModel;
 use crate::lattice::{round_div, within};
-use crate::rangecoder::{BitIo, Prob, RangeDecoder, RangeEncoder};
+use crate::rangecoder::{BitIo, Prob, RangeDecoderOf, RangeEncoder};
 
 /// Number of predictors; part of the format.
 pub const PREDICTORS: u32 = 4;
@@ -375,9 +375,9 @@ impl<L: Lanes> BitIo for LaneIo<'_, L> {
 }
 
 /// Decoder: one predictive frame from its payload; `lanes`: whether the stream's format has lanes
-/// (version 4 on; in version 3 every payload is one lane).
+/// (version 4 on; in version 3 every payload is one lane); `WIDE`: its range coder.
 #[allow(clippy::too_many_arguments)]
-pub fn decode_predict(
+pub fn decode_predict<const WIDE: bool>(
     payload: &[u8],
     lanes: bool,
     prev: &[[i32; 3]],
@@ -388,10 +388,10 @@ pub fn decode_predict(
     scratch: &mut PredictScratch,
 ) -> Result<Vec<[i32; 3]>, String> {
     if lanes && payload.len() >= LANES_MIN {
-        let mut l = split_lanes(payload)?.map(RangeDecoder::new);
+        let mut l = split_lanes(payload)?.map(RangeDecoderOf::<WIDE>::new);
         code_predict(&mut l, prev, prev2, adj, step, None, models, scratch)
     } else {
-        code_predict(&mut One(RangeDecoder::new(payload)), prev, prev2, adj, step, None, models, scratch)
+        code_predict(&mut One(RangeDecoderOf::<WIDE>::new(payload)), prev, prev2, adj, step, None, models, scratch)
     }
 }
 

@@ -6,18 +6,24 @@
 //! - the flush picks the value inside the final interval with the most trailing zero bytes and drops
 //!   trailing zero bytes; the decoder reads past the end of its input as zeros.
 //!
+//! From format version 6 the range is 64 bits wide and renormalised 32 bits (four bytes) at a time
+//! ([`RangeEncoder`], [`RangeDecoder`]); versions 3 to 5 used LZMA's 32-bit range renormalised a
+//! byte at a time ([`RangeDecoder32`]). Both are one generic coder. The wide one refills a quarter as
+//! often, and each refill is a branch no predictor gets right: the decoders run 4–7 % faster at
+//! about the same size (the flush's search for trailing zeros makes up for the wider window).
+//!
 //! The decoder never panics and never loops on bad input: every read is bounds-checked, and running
-//! past the end is counted ([`RangeDecoder::overrun`]) so callers can reject truncated payloads.
+//! past the end is counted ([`RangeDecoderOf::overrun`]) so callers can reject truncated payloads.
 //!
 //! Format constants (part of the bitstream, do not change without a version bump): `PROB_BITS = 12`,
-//! `ADAPT_SHIFT = 5`, `TOP = 1 << 24`, initial probability one half.
+//! `ADAPT_SHIFT = 5`, initial probability one half; range 64 bits, `TOP = 1 << 32`, 32-bit refills
+//! (version 6 on), or range 32 bits, `TOP = 1 << 24`, 8-bit refills (versions 3 to 5).
 
 /// Probability bits. Part of the format.
 pub const PROB_BITS: u32 = 12;
 const PROB_ONE: u32 = 1 << PROB_BITS;
 /// Adaptation speed. Part of the format.
 const ADAPT_SHIFT: u32 = 5;
-const TOP: u32 = 1 << 24;
 
 /// One adaptive binary context: the probability (out of 4096) that the next bit is 0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -79,34 +85,71 @@ impl Prob {
     }
 }
 
-/// Writes bits into a byte buffer.
+/// The range coder of format version 6 on: a 64-bit range, renormalised 32 bits at a time (a
+/// refill every 32 or so coded bits, a quarter as many as 8 at a time, each an unpredictable
+/// branch).
+pub type RangeEncoder = RangeEncoderOf<true>;
+/// Reads [`RangeEncoder`]'s streams.
+pub type RangeDecoder<'a> = RangeDecoderOf<'a, true>;
+/// The range coder of format versions 3 to 5: a 32-bit range, renormalised 8 bits at a time (LZMA's).
+pub type RangeDecoder32<'a> = RangeDecoderOf<'a, false>;
+#[cfg(test)]
+pub type RangeEncoder32 = RangeEncoderOf<false>;
+
+/// Bits of the range (`WIDE`: 64, else 32), bits shifted in at a time (32, else 8), and the bound
+/// below which the range is renormalised: `2^(window - shift)`.
+const fn window(wide: bool) -> u32 {
+    if wide {
+        64
+    } else {
+        32
+    }
+}
+const fn shift(wide: bool) -> u32 {
+    if wide {
+        32
+    } else {
+        8
+    }
+}
+const fn top(wide: bool) -> u64 {
+    1 << (window(wide) - shift(wide))
+}
+
+/// Writes bits into a byte buffer: [`RangeEncoder`] (`WIDE`), or the 32-bit coder of versions 3
+/// to 5 (tests only).
 #[derive(Clone, Debug)]
-pub struct RangeEncoder {
-    low: u64,
-    range: u32,
+pub struct RangeEncoderOf<const WIDE: bool> {
+    /// The interval's low end: `window` bits and a carry.
+    low: u128,
+    range: u64,
     cache: u8,
     cache_size: u64,
     out: Vec<u8>,
     first: bool,
 }
 
-impl Default for RangeEncoder {
+impl<const WIDE: bool> Default for RangeEncoderOf<WIDE> {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl RangeEncoder {
+impl<const WIDE: bool> RangeEncoderOf<WIDE> {
+    const W: u32 = window(WIDE);
+    const TOP: u64 = top(WIDE);
+
     pub fn new() -> Self {
-        RangeEncoder { low: 0, range: u32::MAX, cache: 0, cache_size: 1, out: Vec::new(), first: true }
+        let range = u64::MAX >> (64 - Self::W);
+        RangeEncoderOf { low: 0, range, cache: 0, cache_size: 1, out: Vec::new(), first: true }
     }
 
-    /// Out of line: it runs once per output byte, and inlined it would keep [`RangeEncoder::bit`]
-    /// from being inlined into every coder.
-    #[inline(never)]
+    /// Moves the top byte of `low`'s window out (LZMA's carry-less scheme: a byte that a carry may
+    /// still change waits in `cache`, followed by `cache_size - 1` bytes of 0xFF).
     fn shift_low(&mut self) {
-        if self.low < 0xFF00_0000 || self.low >= 1 << 32 {
-            let carry = (self.low >> 32) as u8;
+        let w = Self::W;
+        if self.low < 0xFF << (w - 8) || self.low >= 1 << w {
+            let carry = (self.low >> w) as u8;
             let mut temp = self.cache;
             loop {
                 let byte = temp.wrapping_add(carry);
@@ -123,28 +166,37 @@ impl RangeEncoder {
                     break;
                 }
             }
-            self.cache = ((self.low >> 24) & 0xFF) as u8;
+            self.cache = ((self.low >> (w - 8)) & 0xFF) as u8;
         }
         self.cache_size += 1;
-        self.low = (self.low & 0x00FF_FFFF) << 8;
+        self.low = (self.low & ((1 << (w - 8)) - 1)) << 8;
+    }
+
+    /// Out of line: it runs once per renormalisation, and inlined it would keep
+    /// [`RangeEncoderOf::bit`] from being inlined into every coder.
+    #[inline(never)]
+    fn renormalize(&mut self) {
+        self.range <<= shift(WIDE);
+        for _ in 0..shift(WIDE) / 8 {
+            self.shift_low();
+        }
     }
 
     /// Codes one bit with an adaptive context. Branch-free up to the renormalisation, like the
     /// decoder's (the bits an encoder codes are as unpredictable as the ones a decoder reads); one
-    /// shift is always enough, as there.
+    /// renormalisation is always enough, as there.
     #[inline(always)]
     pub fn bit(&mut self, prob: &mut Prob, bit: bool) {
-        let p = prob.0 as u32;
+        let p = prob.0 as u64;
         let bound = (self.range >> PROB_BITS) * p;
-        let mask = (bit as u32).wrapping_neg();
-        self.low += (bound & mask) as u64;
+        let mask = (bit as u64).wrapping_neg();
+        self.low += (bound & mask) as u128;
         self.range = (bound & !mask) | ((self.range - bound) & mask);
-        prob.update(mask);
-        if self.range < TOP {
-            self.range <<= 8;
-            self.shift_low();
+        prob.update(mask as u32);
+        if self.range < Self::TOP {
+            self.renormalize();
         }
-        debug_assert!(self.range >= TOP);
+        debug_assert!(self.range >= Self::TOP);
     }
 
     /// Codes the low `nbits` bits of `value` with probability one half each (no context).
@@ -152,11 +204,10 @@ impl RangeEncoder {
         for i in (0..nbits).rev() {
             self.range >>= 1;
             if (value >> i) & 1 == 1 {
-                self.low += self.range as u64;
+                self.low += self.range as u128;
             }
-            while self.range < TOP {
-                self.range <<= 8;
-                self.shift_low();
+            if self.range < Self::TOP {
+                self.renormalize();
             }
         }
     }
@@ -174,12 +225,21 @@ impl RangeEncoder {
 
     /// Ends the stream and returns its bytes.
     pub fn finish(mut self) -> Vec<u8> {
-        // Any value in [low, low + range) decodes the same; take the one whose low 24 bits are zero
-        // (range >= 2^24 guarantees there is one), so the last three bytes are zeros and can be dropped.
-        let aligned = (self.low + 0x00FF_FFFF) & !0x00FF_FFFF;
-        debug_assert!(aligned < self.low + self.range as u64);
-        self.low = aligned;
-        for _ in 0..5 {
+        // Any value in [low, low + range) decodes the same; take the one with the most trailing zero
+        // bytes (one whose low `window - shift` bits are zero always lies inside, as the range is at
+        // least TOP), and drop them.
+        let end = self.low + self.range as u128;
+        let mut k = Self::W;
+        self.low = loop {
+            let m = (1u128 << k) - 1;
+            let aligned = (self.low + m) & !m;
+            if aligned < end || k <= Self::W - shift(WIDE) {
+                debug_assert!(aligned < end);
+                break aligned;
+            }
+            k -= 8;
+        };
+        for _ in 0..Self::W / 8 + 1 {
             self.shift_low();
         }
         while self.out.last() == Some(&0) {
@@ -189,23 +249,47 @@ impl RangeEncoder {
     }
 }
 
-/// Reads bits written by [`RangeEncoder`].
+/// Reads bits written by [`RangeEncoderOf`] of the same width.
 #[derive(Clone, Debug)]
-pub struct RangeDecoder<'a> {
+pub struct RangeDecoderOf<'a, const WIDE: bool> {
     data: &'a [u8],
     pos: usize,
-    range: u32,
-    code: u32,
+    range: u64,
+    code: u64,
     overrun: usize,
 }
 
-impl<'a> RangeDecoder<'a> {
+impl<'a, const WIDE: bool> RangeDecoderOf<'a, WIDE> {
+    const W: u32 = window(WIDE);
+    const TOP: u64 = top(WIDE);
+    const MASK: u64 = u64::MAX >> (64 - Self::W);
+
     pub fn new(data: &'a [u8]) -> Self {
-        let mut d = RangeDecoder { data, pos: 0, range: u32::MAX, code: 0, overrun: 0 };
-        for _ in 0..4 {
-            d.code = (d.code << 8) | d.next_byte() as u32;
+        let mut d = RangeDecoderOf { data, pos: 0, range: Self::MASK, code: 0, overrun: 0 };
+        for _ in 0..Self::W / shift(WIDE) {
+            d.code = (d.code << shift(WIDE)) | d.next_unit();
         }
         d
+    }
+
+    /// The next `shift` bits of input, big-endian; past the end, zeros.
+    #[inline]
+    fn next_unit(&mut self) -> u64 {
+        if WIDE {
+            if let Some(w) = self.data.get(self.pos..self.pos + 4) {
+                self.pos += 4;
+                return u32::from_be_bytes([w[0], w[1], w[2], w[3]]) as u64;
+            }
+            self.last_word()
+        } else {
+            self.next_byte() as u64
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn last_word(&mut self) -> u64 {
+        (0..4).fold(0, |w, _| (w << 8) | self.next_byte() as u64)
     }
 
     #[inline]
@@ -219,15 +303,16 @@ impl<'a> RangeDecoder<'a> {
         }
     }
 
-    /// One shift is always enough: a decision leaves `range >= (2^24 >> PROB_BITS) * 31 >= 2^16`
-    /// (probabilities stay within [31, 4065] under `ADAPT_SHIFT = 5`), and a raw bit `>= 2^23`,
+    /// One shift is always enough: a decision leaves `range >= (TOP >> PROB_BITS) * 31`
+    /// (probabilities stay within [31, 4065] under `ADAPT_SHIFT = 5`), and a raw bit `>= TOP / 2`,
     /// whatever the input bytes are; so this is an `if`, not a loop.
     #[inline]
     fn normalize(&mut self) {
-        debug_assert!(self.range >= 1 << 16);
-        if self.range < TOP {
-            self.range <<= 8;
-            self.code = (self.code << 8) | self.next_byte() as u32;
+        debug_assert!(self.range >= (Self::TOP >> PROB_BITS) * 31);
+        if self.range < Self::TOP {
+            self.range <<= shift(WIDE);
+            // The mask keeps a damaged stream's code inside the window, as a 32-bit register did.
+            self.code = ((self.code << shift(WIDE)) | self.next_unit()) & Self::MASK;
         }
     }
 
@@ -235,13 +320,13 @@ impl<'a> RangeDecoder<'a> {
     pub fn bit(&mut self, prob: &mut Prob) -> bool {
         // Branch-free: decoded bits are often unpredictable, and a mispredicted branch costs more
         // than computing both outcomes.
-        let p = prob.0 as u32;
+        let p = prob.0 as u64;
         let bound = (self.range >> PROB_BITS) * p;
         let bit = self.code >= bound;
-        let mask = (bit as u32).wrapping_neg();
+        let mask = (bit as u64).wrapping_neg();
         self.code -= bound & mask;
         self.range = (bound & !mask) | ((self.range - bound) & mask);
-        prob.update(mask);
+        prob.update(mask as u32);
         self.normalize();
         bit
     }
@@ -278,27 +363,27 @@ pub trait BitIo {
     fn bits(&mut self, value: u32, nbits: u32) -> u32;
 }
 
-impl BitIo for RangeEncoder {
+impl<const WIDE: bool> BitIo for RangeEncoderOf<WIDE> {
     #[inline]
     fn bit(&mut self, prob: &mut Prob, bit: bool) -> bool {
-        RangeEncoder::bit(self, prob, bit);
+        RangeEncoderOf::bit(self, prob, bit);
         bit
     }
     #[inline]
     fn bits(&mut self, value: u32, nbits: u32) -> u32 {
-        RangeEncoder::bits(self, value, nbits);
+        RangeEncoderOf::bits(self, value, nbits);
         value & ((1u64 << nbits) - 1) as u32
     }
 }
 
-impl BitIo for RangeDecoder<'_> {
+impl<const WIDE: bool> BitIo for RangeDecoderOf<'_, WIDE> {
     #[inline]
     fn bit(&mut self, prob: &mut Prob, _bit: bool) -> bool {
-        RangeDecoder::bit(self, prob)
+        RangeDecoderOf::bit(self, prob)
     }
     #[inline]
     fn bits(&mut self, _value: u32, nbits: u32) -> u32 {
-        RangeDecoder::bits(self, nbits)
+        RangeDecoderOf::bits(self, nbits)
     }
 }
 
@@ -306,20 +391,11 @@ impl BitIo for RangeDecoder<'_> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn round_trip_mixed_bits() {
-        let mut seed = 12345u32;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed
-        };
-        let items: Vec<(usize, bool, u32)> =
-            (0..20000).map(|_| ((rnd() % 8) as usize, rnd() % 10 < 2, rnd())).collect();
+    /// Mixed adaptive and raw bits through the coder of one width; returns the stream's length.
+    fn round_trip<const WIDE: bool>(items: &[(usize, bool, u32)]) -> usize {
         let mut probs = [Prob::default(); 8];
-        let mut enc = RangeEncoder::new();
-        for &(c, b, raw) in &items {
+        let mut enc = RangeEncoderOf::<WIDE>::new();
+        for &(c, b, raw) in items {
             enc.bit(&mut probs[c], b);
             if c == 0 {
                 enc.bits(raw, 7);
@@ -327,16 +403,47 @@ mod tests {
         }
         let bytes = enc.finish();
         let mut probs = [Prob::default(); 8];
-        let mut dec = RangeDecoder::new(&bytes);
-        for &(c, b, raw) in &items {
+        let mut dec = RangeDecoderOf::<WIDE>::new(&bytes);
+        for &(c, b, raw) in items {
             assert_eq!(dec.bit(&mut probs[c]), b);
             if c == 0 {
                 assert_eq!(dec.bits(7), raw & 127);
             }
         }
         assert!(dec.overrun() <= 8);
+        bytes.len()
+    }
+
+    #[test]
+    fn round_trip_mixed_bits() {
+        let mut lcg = crate::test_rng::lcg(12345);
+        let items: Vec<(usize, bool, u32)> =
+            (0..20000).map(|_| (lcg(8) as usize, lcg(10) < 2, lcg(1 << 32) as u32)).collect();
         // 20000 bits at p=0.2 carry ~0.72 bits each (adaptation costs a little more), plus 2500*7 raw bits.
-        assert!(bytes.len() < (20000.0 * 0.80 / 8.0 + 2500.0 * 7.0 / 8.0) as usize, "{} bytes", bytes.len());
+        let bound = (20000.0 * 0.80 / 8.0 + 2500.0 * 7.0 / 8.0) as usize;
+        let (wide, narrow) = (round_trip::<true>(&items), round_trip::<false>(&items));
+        assert!(wide < bound && narrow < bound, "{wide} and {narrow} bytes");
+        // The same bits cost the same in either width, give or take the flush.
+        assert!(wide.abs_diff(narrow) <= 4, "{wide} vs {narrow} bytes");
+        // Short streams too: every length from none to a few refills.
+        for n in 0..200 {
+            round_trip::<true>(&items[..n]);
+            round_trip::<false>(&items[..n]);
+        }
+    }
+
+    #[test]
+    fn the_widths_are_different_streams() {
+        let bits: Vec<bool> = (0..500).map(|i| i % 3 == 0).collect();
+        let mut p = Prob::default();
+        let mut enc = RangeEncoder::new();
+        for &b in &bits {
+            enc.bit(&mut p, b);
+        }
+        let bytes = enc.finish();
+        let mut p = Prob::default();
+        let mut dec = RangeDecoder32::new(&bytes);
+        assert!(bits.iter().any(|&b| dec.bit(&mut p) != b), "a wide stream read as narrow");
     }
 
     #[test]
@@ -351,12 +458,11 @@ mod tests {
         assert_eq!(half.cost(true), 256);
     }
 
-    #[test]
-    fn zero_padding_decodes_the_same() {
+    fn zero_padding<const WIDE: bool>() {
         let bits: Vec<bool> = (0..3000).map(|i| i % 7 == 0 || i % 11 == 0).collect();
         let code = |min_len: usize| {
             let mut p = Prob::default();
-            let mut enc = RangeEncoder::new();
+            let mut enc = RangeEncoderOf::<WIDE>::new();
             for &b in &bits {
                 enc.bit(&mut p, b);
             }
@@ -367,29 +473,41 @@ mod tests {
         assert_eq!(padded.len(), plain.len() + 100);
         assert_eq!(&padded[..plain.len()], &plain[..]);
         let mut p = Prob::default();
-        let mut dec = RangeDecoder::new(&padded);
+        let mut dec = RangeDecoderOf::<WIDE>::new(&padded);
         assert!(bits.iter().all(|&b| dec.bit(&mut p) == b));
+    }
+
+    #[test]
+    fn zero_padding_decodes_the_same() {
+        zero_padding::<true>();
+        zero_padding::<false>();
     }
 
     #[test]
     fn empty_stream_is_empty() {
         assert!(RangeEncoder::new().finish().is_empty());
+        assert!(RangeEncoder32::new().finish().is_empty());
         let mut enc = RangeEncoder::new();
         let mut p = Prob::default();
         enc.bit(&mut p, false);
         assert!(enc.finish().len() <= 1);
     }
 
-    #[test]
-    fn garbage_never_panics() {
+    fn garbage<const WIDE: bool>() {
         for len in 0..64 {
-            let data: Vec<u8> = (0..len).map(|i| (i * 37 + 11) as u8).collect();
-            let mut dec = RangeDecoder::new(&data);
+            let data: Vec<u8> = (0..len).map(|i| (i * 37 + 11) as u8).chain([0xFF; 9]).collect();
+            let mut dec = RangeDecoderOf::<WIDE>::new(&data);
             let mut p = Prob::default();
             for _ in 0..1000 {
                 dec.bit(&mut p);
                 dec.bits(13);
             }
         }
+    }
+
+    #[test]
+    fn garbage_never_panics() {
+        garbage::<true>();
+        garbage::<false>();
     }
 }

@@ -200,12 +200,18 @@ fn format_versions_read_and_refused() {
             }
         }
     }
-    // This build writes version 5.
-    let (_, bytes) = sample(0);
-    assert_eq!(Decoder::new(bytes.clone()).unwrap().header().version, 5);
-    for v in [1u16, 2, 6, 0xFFFF] {
+    // This build writes version 6, whose range coder is another: read as version 5, the same bytes
+    // are other decisions.
+    let (anim, bytes) = sample(0);
+    let mut dec = Decoder::new(bytes.clone()).unwrap();
+    assert_eq!(dec.header().version, 6);
+    let out = dec.decode_all().unwrap();
+    assert!(common::max_error(&anim, &out.frames).0 <= dec.header().max_error);
+    let as_v5 = Decoder::new(with_version(&bytes, 5)).and_then(|mut d| d.decode_all());
+    assert!(as_v5.map_or(true, |a| a.frames != out.frames));
+    for v in [1u16, 2, 7, 0xFFFF] {
         let e = Decoder::new(with_version(&bytes, v)).err().unwrap().to_string();
-        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 5"), "{e}");
+        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 6"), "{e}");
     }
 }
 
@@ -227,8 +233,9 @@ fn large_predictive_frames_are_in_three_lanes() {
     for (a, b) in recon.iter().zip(&out.frames) {
         assert!(a.iter().zip(b).all(|(p, q)| p.map(f32::to_bits) == q.map(f32::to_bits)));
     }
-    // Read as version 3 (one lane), the same bytes are other decisions: never the same frames.
-    let as_v3 = Decoder::new(with_version(&enc.bytes, 3)).unwrap().decode_all();
+    // Read as version 3 (one lane, and the 32-bit range coder), the same bytes are other
+    // decisions: never the same frames (nor, mostly, the same triangles).
+    let as_v3 = Decoder::new(with_version(&enc.bytes, 3)).and_then(|mut d| d.decode_all());
     assert!(as_v3.map_or(true, |a| a.frames != out.frames));
     // A damaged lane length is a clear error, not a panic.
     let f = dec.frames()[1];
