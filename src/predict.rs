@@ -53,12 +53,11 @@ impl PredictModels {
 /// whose key-frame reconstruction equals an earlier one's; each gets one adaptive bit. Returns per
 /// vertex the first copy (`u32::MAX`: none). Encoder: pass the snapped originals.
 pub fn code_twins<B: BitIo>(io: &mut B, key: &[[i32; 3]], orig: Option<&[[i32; 3]]>) -> Vec<u32> {
-    let mut first: std::collections::HashMap<[i32; 3], u32> = std::collections::HashMap::with_capacity(key.len());
+    let mut first = FirstAt::new(key);
     let mut flag = crate::rangecoder::Prob::default();
-    key.iter()
-        .enumerate()
-        .map(|(v, p)| {
-            let f = *first.entry(*p).or_insert(v as u32);
+    (0..key.len())
+        .map(|v| {
+            let f = first.first(v);
             if f as usize == v {
                 return u32::MAX;
             }
@@ -70,6 +69,53 @@ pub fn code_twins<B: BitIo>(io: &mut B, key: &[[i32; 3]], orig: Option<&[[i32; 3
             }
         })
         .collect()
+}
+
+/// The first vertex at each position of a frame, found in vertex order: an open-addressing table
+/// of vertex indices, at most half full, hashed by multiply-add-shift with multipliers drawn per
+/// table. The result does not depend on them; drawing them keeps the expected work per vertex
+/// constant whatever positions a stream holds, as a keyed hash does (`std`'s map took 16 ns a
+/// vertex on 2,338 random positions, this 3.4).
+struct FirstAt<'a> {
+    key: &'a [[i32; 3]],
+    table: Vec<u32>,
+    mul: [u64; 4],
+    bits: u32,
+}
+
+impl<'a> FirstAt<'a> {
+    fn new(key: &'a [[i32; 3]]) -> Self {
+        use std::hash::BuildHasher;
+        let bits = (2 * key.len()).next_power_of_two().trailing_zeros().max(1);
+        let rs = std::collections::hash_map::RandomState::new();
+        let mul = std::array::from_fn(|i| rs.hash_one(i) | 1);
+        FirstAt { key, table: vec![u32::MAX; 1 << bits], mul, bits }
+    }
+
+    /// The first vertex at vertex `v`'s position (`v` itself if none before it), for `v` in
+    /// ascending order.
+    fn first(&mut self, v: usize) -> u32 {
+        let p = self.key[v];
+        let m = &self.mul;
+        let h = (p[0] as u32 as u64)
+            .wrapping_mul(m[0])
+            .wrapping_add((p[1] as u32 as u64).wrapping_mul(m[1]))
+            .wrapping_add((p[2] as u32 as u64).wrapping_mul(m[2]))
+            .wrapping_add(m[3]);
+        let mask = self.table.len() - 1;
+        let mut i = (h >> (64 - self.bits)) as usize;
+        loop {
+            let t = self.table[i];
+            if t == u32::MAX {
+                self.table[i] = v as u32;
+                return v as u32;
+            }
+            if self.key[t as usize] == p {
+                return t;
+            }
+            i = (i + 1) & mask;
+        }
+    }
 }
 
 /// Buffers [`code_predict`] reuses from frame to frame (a decoder keeps one per stream; the
@@ -690,6 +736,21 @@ impl Frame<'_, '_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn first_at_is_a_map_of_first_positions() {
+        let mut lcg = crate::test_rng::lcg(99);
+        for (n, spread) in [(0usize, 1u64), (1, 1), (7, 2), (500, 40), (3000, 3), (2000, 1 << 32)] {
+            // Few distinct positions (many copies), or almost all distinct, negative ones too.
+            let key: Vec<[i32; 3]> =
+                (0..n).map(|_| std::array::from_fn(|_| (lcg(spread) as i64 - (spread / 2) as i64) as i32)).collect();
+            let mut want = std::collections::HashMap::new();
+            let mut first = FirstAt::new(&key);
+            for v in 0..n {
+                assert_eq!(first.first(v), *want.entry(key[v]).or_insert(v as u32), "n {n}, vertex {v}");
+            }
+        }
+    }
 
     #[test]
     fn context_table_is_the_comparisons() {
