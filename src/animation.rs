@@ -210,6 +210,17 @@ pub const MAX_PARALLELOGRAMS: usize = 8;
 /// Rows of edges up to this long are searched whole when finding parallelograms.
 const SHORT_ROW: usize = 16;
 
+/// The parallelograms across the edge `{p, q}`, `p < q`: `thirds` are the third corners of its
+/// triangles, ascending, each once. Each `v > q` among them gets `[p, q, c]` for the `c < v` (a
+/// prefix), at most the first `MAX_PARALLELOGRAMS` (no later one could be kept).
+fn edge_parallelograms(found: &mut Vec<(u32, [u32; 3])>, p: u32, q: u32, thirds: &[u32]) {
+    for (i, &v) in thirds.iter().enumerate().filter(|&(_, &v)| v > q) {
+        for &c in &thirds[..i.min(MAX_PARALLELOGRAMS)] {
+            found.push((v, [p, q, c]));
+        }
+    }
+}
+
 /// Per vertex, its parallelograms (see [`Adjacency::parallelograms`]) in compressed rows, found
 /// through the triangles' edges grouped by their lower end (counting sorts, [`csr`], no hashing):
 /// the result depends only on the triangle list.
@@ -244,12 +255,7 @@ fn parallelograms(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<[u32; 3]>)
             thirds.clear();
             thirds.extend(run.iter().map(|&[_, c]| c));
             thirds.dedup();
-            let q = run[0][0];
-            for &v in thirds.iter().filter(|&&v| v > q) {
-                for &c in thirds.iter().take_while(|&&c| c < v).take(MAX_PARALLELOGRAMS) {
-                    found.push((v, [p as u32, q, c]));
-                }
-            }
+            edge_parallelograms(&mut found, p as u32, run[0][0], &thirds);
         }
     }
     let (fs, mut fl) = csr(n, &IterPairs(found.iter().map(|&(v, abc)| (v as usize, abc))));
@@ -290,6 +296,20 @@ pub struct Slots {
 impl Slots {
     pub const EARLIER: usize = 4;
     pub const ALL: usize = 8;
+
+    /// The slots of `row` (ascending; its first `below` entries are below its vertex), padded with
+    /// `pad`; all padding, and `fits == false`, where it is too long.
+    fn of(row: &[u32], below: usize, pad: u32) -> Slots {
+        let fits = below <= Self::EARLIER && row.len() <= Self::ALL;
+        let (e, l) = if fits { (below, row.len()) } else { (0, 0) };
+        Slots {
+            earlier: std::array::from_fn(|i| if i < e { row[i] } else { pad }),
+            all: std::array::from_fn(|i| if i < l { row[i] } else { pad }),
+            fits,
+            below: e as u8,
+            len: l as u8,
+        }
+    }
 }
 
 impl Adjacency {
@@ -375,9 +395,8 @@ impl Adjacency {
                 let qi = q as usize;
                 lower[hi[qi] as usize + lower_len[qi] as usize] = p as u32;
                 lower_len[qi] += 1;
-                // The edge's triangles: their third corners `c`, each once (repeated triangles
-                // repeat them), give every `v > q` among them the parallelograms `[p, q, c]` of the
-                // `c < v`, ascending; only the first `MAX_PARALLELOGRAMS` can be kept.
+                // The edge's triangles' third corners, each once (repeated triangles repeat them):
+                // see `edge_parallelograms`, spelled out for the usual two.
                 match *run {
                     [_] => {}
                     [[_, x], [_, y]] => {
@@ -391,25 +410,11 @@ impl Adjacency {
                         thirds.extend(run.iter().map(|&[_, z]| z));
                         thirds.sort_unstable();
                         thirds.dedup();
-                        for (i, &v) in thirds.iter().enumerate().filter(|&(_, &v)| v > q) {
-                            for &c in &thirds[..i.min(MAX_PARALLELOGRAMS)] {
-                                found.push((v, [p as u32, q, c]));
-                            }
-                        }
+                        edge_parallelograms(&mut found, p as u32, q, &thirds);
                     }
                 }
             }
-            let r = &list[row_start..];
-            let l = r.len();
-            let fits = e <= Slots::EARLIER && l <= Slots::ALL;
-            let (e8, l8) = if fits { (e, l) } else { (0, 0) };
-            slots.push(Slots {
-                earlier: std::array::from_fn(|i| if i < e8 { r[i] } else { pad }),
-                all: std::array::from_fn(|i| if i < l8 { r[i] } else { pad }),
-                fits,
-                below: e8 as u8,
-                len: l8 as u8,
-            });
+            slots.push(Slots::of(&list[row_start..], e, pad));
             below[p] = (row_start + e) as u32;
             start[p + 1] = list.len() as u32;
         }
@@ -506,20 +511,12 @@ impl Adjacency {
         for v in 0..n {
             let (a, l, e) = (room[v] as usize, len[v] as usize, below[v] as usize);
             list.copy_within(a..a + l, w);
-            let row = &list[w..w + l];
-            let mut s = Slots { earlier: [pad; Slots::EARLIER], all: [pad; Slots::ALL], ..Default::default() };
-            if e <= Slots::EARLIER && l <= Slots::ALL {
-                s.earlier[..e].copy_from_slice(&row[..e]);
-                s.all[..l].copy_from_slice(row);
-                (s.fits, s.below, s.len) = (true, e as u8, l as u8);
-            }
-            slots.push(s);
+            slots.push(Slots::of(&list[w..w + l], e, pad));
             below[v] = (w + e) as u32;
             w += l;
             start[v + 1] = w as u32;
         }
         list.truncate(w);
-        list.shrink_to_fit();
         list.shrink_to_fit();
         Adjacency { start, below, list, slots, par_start: Vec::new(), par: Vec::new() }
     }
