@@ -7,7 +7,9 @@ use crate::error::{Error, Result};
 
 /// First 8 bytes of every `.hym` file.
 pub const MAGIC: [u8; 8] = [0x89, b'H', b'Y', b'M', b'\r', b'\n', 0x1A, b'\n'];
-/// Format version written by this build. 6: every stream's range coder has a 64-bit range,
+/// Format version written by this build. 7: a predictive frame's header has a bit that codes its
+/// residuals' signs in the context of the previous vertex's residual (`predict.rs`). 6 (still read:
+/// the same without the bit): every stream's range coder has a 64-bit range,
 /// renormalised 32 bits at a time (`rangecoder.rs`). 5 (still read: the same with a 32-bit range,
 /// renormalised a byte at a time): the triangle block looks for a third vertex's
 /// candidates among the newest 64 open edges at its edge's ends (`connectivity::NearWalk`). 4 (still
@@ -16,7 +18,7 @@ pub const MAGIC: [u8; 8] = [0x89, b'H', b'Y', b'M', b'\r', b'\n', 0x1A, b'\n'];
 /// predictive frame in one lane): the triangle block is coded against all open edges
 /// (`connectivity.rs`). 2 (not read): predictive frames weld twins, give twins their own context and
 /// have the smoothed-velocity predictor. 1: a development format.
-pub const VERSION: u16 = 6;
+pub const VERSION: u16 = 7;
 /// The oldest version this build reads.
 pub const OLDEST_READ: u16 = 3;
 /// The fewest bytes a triangle block of `triangle_count` triangles may have (see `parse_head`).
@@ -82,8 +84,8 @@ impl FrameKind {
 /// The fixed header of a stream.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Header {
-    /// Format version of the stream: 5 for every stream this build writes; it also reads 3 and 4
-    /// (`docs/FORMAT.md`).
+    /// Format version of the stream: [`VERSION`] for every stream this build writes; it also reads
+    /// versions from [`OLDEST_READ`] on (`docs/FORMAT.md`).
     pub version: u16,
     pub vertex_count: u32,
     pub frame_count: u32,

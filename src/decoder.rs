@@ -240,8 +240,8 @@ impl Decoder {
                     _ => {
                         let step = self.lattice.intra_step();
                         let (p2, models, scratch) = (s.prev2.as_deref(), &mut s.predict, &mut s.scratch);
-                        let lanes = self.layout.header.version >= 4;
-                        decode_predict::<WIDE>(payload, lanes, &s.prev, p2, &self.adj, step, models, scratch)
+                        let (lanes, signs) = (self.layout.header.version >= 4, self.layout.header.version >= 7);
+                        decode_predict::<WIDE>(payload, lanes, signs, &s.prev, p2, &self.adj, step, models, scratch)
                     }
                 };
                 rec.map(|rec| {

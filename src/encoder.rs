@@ -660,31 +660,43 @@ impl IntervalCoder {
                     // at a level is the same for every predictor: fit once per level, then code the
                     // predictors with it.
                     let ps: &[u32] = if prev2.is_some() { &[1, 2, 3] } else { &[1] };
-                    (0..=FIELD_LEVELS)
+                    let fits: Vec<Option<Vec<[f64; 3]>>> = (0..=FIELD_LEVELS)
                         .into_par_iter()
-                        .flat_map_iter(|field| {
-                            let fit = (field > 0).then(|| field_fit(prev, orig, field));
-                            ps.par_iter()
-                                .map(|&p| {
-                                    let key = (p + 4 * field) as usize;
-                                    let mut m = models.predict.clone();
-                                    let e = PredictEnc {
-                                        orig,
-                                        r2: ctx.lattice.r2,
-                                        predictor: p,
-                                        field,
-                                        field_fit: fit.as_deref(),
-                                    };
-                                    let mut scratch = PredictScratch::default();
-                                    // Which layouts to code first, from this candidate's last frame.
-                                    let hint = LaneHint::after(cand_len[key]);
-                                    let (payload, rec) =
-                                        encode_predict(prev, prev2, ctx.adj, step, e, &mut m, &mut scratch, hint);
-                                    (payload, rec, m, key)
-                                })
-                                .collect::<Vec<_>>()
-                        })
+                        .map(|field| (field > 0).then(|| field_fit(prev, orig, field)))
+                        .collect();
+                    let code = |key: usize, signs: bool, hint: LaneHint| {
+                        let (p, field) = (key as u32 % 4, key as u32 / 4);
+                        let mut m = models.predict.clone();
+                        let e = PredictEnc {
+                            orig,
+                            r2: ctx.lattice.r2,
+                            predictor: p,
+                            field,
+                            field_fit: fits[field as usize].as_deref(),
+                            signs,
+                        };
+                        let mut scratch = PredictScratch::default();
+                        let (payload, rec) = encode_predict(prev, prev2, ctx.adj, step, e, &mut m, &mut scratch, hint);
+                        (payload, rec, m, key)
+                    };
+                    // Which layouts to code first: from each candidate's last frame.
+                    let cands = (0..=FIELD_LEVELS)
+                        .flat_map(|field| ps.iter().map(move |&p| (p + 4 * field) as usize))
                         .collect::<Vec<_>>()
+                        .into_par_iter()
+                        .map(|key| code(key, false, LaneHint::after(cand_len[key])))
+                        .collect::<Vec<_>>();
+                    // The smallest, ties to the first in (predictor, level) order; then the same
+                    // with sign contexts, kept where it is SIGN_GAIN smaller (it decodes a little
+                    // slower: `predict.rs`).
+                    let mut lens = [0usize; 16];
+                    for c in &cands {
+                        lens[c.3] = c.0.len();
+                    }
+                    let best = cands.into_iter().min_by_key(|c| (c.0.len(), c.3 % 4, c.3 / 4)).unwrap();
+                    let signed = code(best.3, true, LaneHint::after(best.0.len()));
+                    let pick = if signed.0.len() * SIGN_GAIN.1 <= best.0.len() * SIGN_GAIN.0 { signed } else { best };
+                    (pick, lens)
                 };
                 let want_octree = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Octree);
                 let want_delta = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Delta);
@@ -706,11 +718,13 @@ impl IntervalCoder {
                 };
                 // Every candidate's size for the next frame's hints; the smallest kept, ties to the
                 // first in (predictor, level) order.
-                let predict = predict.map(|cands| {
-                    for c in &cands {
-                        self.cand_len[c.3] = c.0.len();
+                let predict = predict.map(|(pick, lens)| {
+                    for (k, &l) in lens.iter().enumerate() {
+                        if l > 0 {
+                            self.cand_len[k] = l;
+                        }
                     }
-                    cands.into_iter().min_by_key(|c| (c.0.len(), c.3 % 4, c.3 / 4)).unwrap()
+                    pick
                 });
                 let mut stats = FrameStats {
                     octree_bytes: octree.as_ref().map(|o| o.0.len()),
@@ -764,6 +778,10 @@ impl IntervalCoder {
         CodedFrame { kind, payload, stats, rec }
     }
 }
+
+/// A predictive frame with sign contexts is kept when it is at most `SIGN_GAIN.0 / SIGN_GAIN.1`
+/// of the size without them.
+const SIGN_GAIN: (usize, usize) = (98, 100);
 
 fn encode_interval_mode(
     ctx: &Ctx<'_>,

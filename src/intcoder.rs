@@ -1,8 +1,8 @@
 //! Adaptive binarisation of integers on top of the range coder.
 //!
-//! A value is coded as: is-zero (adaptive), sign (adaptive), then the magnitude's Elias-gamma class
-//! in unary (one adaptive context per position), then its two highest mantissa bits (adaptive, by
-//! class) and the rest raw. Callers pick among several [`IntModel`]s to condition on context.
+//! A value is coded as: is-zero (adaptive), sign (adaptive, in one of three contexts the caller
+//! picks), then the magnitude's Elias-gamma class in unary (one adaptive context per position), then
+//! its two highest mantissa bits (adaptive, by class) and the rest raw. Callers pick among several [`IntModel`]s to condition on context.
 //!
 //! Every function takes a [`BitIo`], so the encoder and the decoder run the same code: the encoder
 //! passes the value and gets it back, the decoder passes anything and gets the decoded value.
@@ -12,12 +12,14 @@ use crate::rangecoder::{BitIo, Prob};
 /// Largest magnitude class; values up to `2^(MAX_CLASS+1) - 1` are representable. Part of the format.
 pub const MAX_CLASS: u32 = 30;
 const CLASSES: usize = MAX_CLASS as usize + 1;
+/// Sign contexts per model ([`IntModel::code_in`]). Part of the format.
+pub const SIGN_CONTEXTS: usize = 3;
 
 /// Adaptive model for one stream of integers.
 #[derive(Clone, Debug)]
 pub struct IntModel {
     zero: Prob,
-    sign: Prob,
+    sign: [Prob; SIGN_CONTEXTS],
     class: [Prob; CLASSES],
     mant_hi: [Prob; CLASSES],
     mant_lo: [[Prob; 2]; CLASSES],
@@ -27,7 +29,7 @@ impl Default for IntModel {
     fn default() -> Self {
         IntModel {
             zero: Prob::default(),
-            sign: Prob::default(),
+            sign: [Prob::default(); SIGN_CONTEXTS],
             class: [Prob::default(); CLASSES],
             mant_hi: [Prob::default(); CLASSES],
             mant_lo: [[Prob::default(); 2]; CLASSES],
@@ -76,28 +78,35 @@ impl IntModel {
     /// Codes a signed value in `[-(2^31 - 1), 2^31 - 1]`.
     #[inline(always)]
     pub fn code<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
+        self.code_in(io, value, 0)
+    }
+
+    /// [`IntModel::code`] with the sign in context `sign` (below [`SIGN_CONTEXTS`]; `code` uses 0).
+    #[inline(always)]
+    pub fn code_in<B: BitIo>(&mut self, io: &mut B, value: i32, sign: usize) -> i32 {
         // The zero flag inline (the common case in every caller), the rest out of line.
         let is_zero = io.bit(&mut self.zero, value == 0);
         if is_zero {
             return 0;
         }
-        self.nonzero(io, value)
+        self.nonzero(io, value, sign)
     }
 
     #[inline(never)]
-    fn nonzero<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
-        let neg = io.bit(&mut self.sign, value < 0);
+    fn nonzero<B: BitIo>(&mut self, io: &mut B, value: i32, sign: usize) -> i32 {
+        let neg = io.bit(&mut self.sign[sign], value < 0);
         let mag = self.magnitude(io, value.unsigned_abs()) as i64;
         (if neg { -mag } else { mag }) as i32
     }
 
-    /// Encoder: the cost in 1/256 bits of coding `value` with the model as it is now (no update).
-    pub fn cost(&self, value: i32) -> u32 {
+    /// Encoder: the cost in 1/256 bits of coding `value` with the sign in context `sign`, with the
+    /// model as it is now (no update).
+    pub fn cost_in(&self, value: i32, sign: usize) -> u32 {
         let mut c = self.zero.cost(value == 0);
         if value == 0 {
             return c;
         }
-        c += self.sign.cost(value < 0);
+        c += self.sign[sign].cost(value < 0);
         let m = value.unsigned_abs();
         let class = 31 - m.leading_zeros();
         for i in 0..class.min(MAX_CLASS) {
@@ -195,7 +204,7 @@ mod tests {
         let mut enc = RangeEncoder::new();
         let mut predicted = 0u64;
         for &v in &values {
-            predicted += m.cost(v) as u64;
+            predicted += m.cost_in(v, 0) as u64;
             m.code(&mut enc, v);
         }
         let bytes = enc.finish().len() as f64;

@@ -9,7 +9,9 @@
 //! welded: a vertex on a seam sees the neighbours of all its copies. The residual is quantized per
 //! axis at the intra step, choosing among the lattice points toward the prediction that meet the
 //! bound the one that costs the fewest bits (the guarantee is a ball, not a cube), and coded with
-//! adaptive models whose context is the size of the neighbours' residuals (twins have their own).
+//! adaptive models whose context is the size of the neighbours' residuals (twins have their own),
+//! and, where the encoder finds it pays, each sign in the context of the previous vertex's sign
+//! (format 7: residual signs follow each other).
 
 use crate::animation::Adjacency;
 use crate::container::{put_varint, read_varint, VarintError};
@@ -139,6 +141,8 @@ pub struct PredictEnc<'a> {
     pub field: u32,
     /// The field's node vectors at that level (`field::fit`), where the caller has them.
     pub field_fit: Option<&'a [[f64; 3]]>,
+    /// Code each residual's sign in the context of the previous vertex's residual on its axis.
+    pub signs: bool,
 }
 
 /// Context from the decoded neighbours' residuals: their mean absolute residual per coordinate in
@@ -227,7 +231,14 @@ fn mean3(s: [i64; 3], n: i64) -> [i64; 3] {
 /// one toward the prediction that still meets the bound and costs the fewest bits in the residual
 /// models as they stand. Out of line, to keep the decoder's loop small.
 #[inline(never)]
-fn choose_residual(e: &PredictEnc<'_>, v: usize, pred: [i32; 3], step: i32, models: &[IntModel; 3]) -> [i32; 3] {
+fn choose_residual(
+    e: &PredictEnc<'_>,
+    v: usize,
+    pred: [i32; 3],
+    step: i32,
+    models: &[IntModel; 3],
+    sign: [usize; 3],
+) -> [i32; 3] {
     let s = step as i64;
     let o = e.orig[v];
     let mut r = [0i32; 3];
@@ -239,7 +250,8 @@ fn choose_residual(e: &PredictEnc<'_>, v: usize, pred: [i32; 3], step: i32, mode
     // Cost: the bits the residual models would spend now (then the smaller magnitude sum). Each
     // axis has two values, its residual and that one step toward zero: their bits once each.
     let toward = r.map(|x| x - x.signum());
-    let bits: [[u32; 2]; 3] = std::array::from_fn(|a| [models[a].cost(r[a]), models[a].cost(toward[a])]);
+    let bits: [[u32; 2]; 3] =
+        std::array::from_fn(|a| [models[a].cost_in(r[a], sign[a]), models[a].cost_in(toward[a], sign[a])]);
     let mut best = r;
     let mut best_cost = (bits[0][0] + bits[1][0] + bits[2][0], r.iter().map(|x| x.unsigned_abs()).sum::<u32>());
     for mask in 1..8u32 {
@@ -273,6 +285,7 @@ fn code_predict<L: Lanes>(
     adj: &Adjacency,
     step: i32,
     enc: Option<PredictEnc<'_>>,
+    sign_bit: bool,
     models: &mut PredictModels,
     scratch: &mut PredictScratch,
 ) -> Result<Vec<[i32; 3]>, String> {
@@ -285,6 +298,8 @@ fn code_predict<L: Lanes>(
     if level > crate::field::MAX_LEVEL {
         return Err(format!("unknown field level {level}"));
     }
+    // Version 7 on: one bit, sign contexts (an encoder always writes it).
+    let signs = sign_bit && io.bits(enc.as_ref().map_or(0, |e| e.signs as u32), 1) == 1;
     let field = if level > 0 {
         Some(code_field(
             io,
@@ -330,14 +345,11 @@ fn code_predict<L: Lanes>(
         smooth: &mut scratch.smooth,
         rec: &mut rec,
     };
-    // One copy of the loop per base, so that the per-vertex work has no mode tests.
-    let run = match (vel_mode, field.is_some()) {
-        (Velocity::None, false) => Frame::run::<L, 0, false>,
-        (Velocity::None, true) => Frame::run::<L, 0, true>,
-        (Velocity::Own, false) => Frame::run::<L, 1, false>,
-        (Velocity::Own, true) => Frame::run::<L, 1, true>,
-        (Velocity::Smooth, false) => Frame::run::<L, 2, false>,
-        (Velocity::Smooth, true) => Frame::run::<L, 2, true>,
+    // One copy of the loop per base and sign mode, so that the per-vertex work has no mode tests.
+    let run = if signs {
+        Frame::run_for::<L, true>(vel_mode, field.is_some())
+    } else {
+        Frame::run_for::<L, false>(vel_mode, field.is_some())
     };
     run(&mut frame, lanes)?;
     Ok(rec)
@@ -421,11 +433,13 @@ impl<L: Lanes> BitIo for LaneIo<'_, L> {
 }
 
 /// Decoder: one predictive frame from its payload; `lanes`: whether the stream's format has lanes
-/// (version 4 on; in version 3 every payload is one lane); `WIDE`: its range coder.
+/// (version 4 on; in version 3 every payload is one lane); `sign_bit`: whether its header has the
+/// sign-context bit (version 7 on); `WIDE`: its range coder.
 #[allow(clippy::too_many_arguments)]
 pub fn decode_predict<const WIDE: bool>(
     payload: &[u8],
     lanes: bool,
+    sign_bit: bool,
     prev: &[[i32; 3]],
     prev2: Option<&[[i32; 3]]>,
     adj: &Adjacency,
@@ -435,9 +449,10 @@ pub fn decode_predict<const WIDE: bool>(
 ) -> Result<Vec<[i32; 3]>, String> {
     if lanes && payload.len() >= LANES_MIN {
         let mut l = split_lanes(payload)?.map(RangeDecoderOf::<WIDE>::new);
-        code_predict(&mut l, prev, prev2, adj, step, None, models, scratch)
+        code_predict(&mut l, prev, prev2, adj, step, None, sign_bit, models, scratch)
     } else {
-        code_predict(&mut One(RangeDecoderOf::<WIDE>::new(payload)), prev, prev2, adj, step, None, models, scratch)
+        let mut one = One(RangeDecoderOf::<WIDE>::new(payload));
+        code_predict(&mut one, prev, prev2, adj, step, None, sign_bit, models, scratch)
     }
 }
 
@@ -494,7 +509,7 @@ pub fn encode_predict(
     match hint {
         LaneHint::One => {
             let mut one = One(RangeEncoder::new());
-            let rec = code_predict(&mut one, prev, prev2, adj, step, Some(enc), models, scratch)
+            let rec = code_predict(&mut one, prev, prev2, adj, step, Some(enc), true, models, scratch)
                 .expect("encoder input in range");
             let one = one.0.finish();
             if one.len() < LANES_MIN {
@@ -503,7 +518,7 @@ pub fn encode_predict(
         }
         LaneHint::Three => {
             let mut lanes: [RangeEncoder; 3] = std::array::from_fn(|_| RangeEncoder::new());
-            let rec = code_predict(&mut lanes, prev, prev2, adj, step, Some(enc), models, scratch)
+            let rec = code_predict(&mut lanes, prev, prev2, adj, step, Some(enc), true, models, scratch)
                 .expect("encoder input in range");
             let joined = join_lanes(lanes.map(RangeEncoder::finish));
             if joined.len() >= THREE_ALONE {
@@ -516,8 +531,8 @@ pub fn encode_predict(
         *models = m;
     }
     let mut both = Both { lanes: std::array::from_fn(|_| RangeEncoder::new()), one: RangeEncoder::new() };
-    let rec =
-        code_predict(&mut both, prev, prev2, adj, step, Some(enc), models, scratch).expect("encoder input in range");
+    let rec = code_predict(&mut both, prev, prev2, adj, step, Some(enc), true, models, scratch)
+        .expect("encoder input in range");
     let payload = layout(both.one.finish(), both.lanes.map(RangeEncoder::finish));
     (payload, rec)
 }
@@ -596,11 +611,30 @@ struct Frame<'a, 'e> {
     rec: &'a mut Vec<[i32; 3]>,
 }
 
-impl Frame<'_, '_> {
+/// A copy of [`Frame::run`].
+type Run<'a, 'e, L> = fn(&mut Frame<'a, 'e>, &mut L) -> Result<(), String>;
+
+impl<'a, 'e> Frame<'a, 'e> {
+    /// The copy of [`Frame::run`] for a base and, `SIGNS`, a sign mode.
+    fn run_for<L: Lanes, const SIGNS: bool>(vel: Velocity, field: bool) -> Run<'a, 'e, L> {
+        match (vel, field) {
+            (Velocity::None, false) => Frame::run::<L, 0, false, SIGNS>,
+            (Velocity::None, true) => Frame::run::<L, 0, true, SIGNS>,
+            (Velocity::Own, false) => Frame::run::<L, 1, false, SIGNS>,
+            (Velocity::Own, true) => Frame::run::<L, 1, true, SIGNS>,
+            (Velocity::Smooth, false) => Frame::run::<L, 2, false, SIGNS>,
+            (Velocity::Smooth, true) => Frame::run::<L, 2, true, SIGNS>,
+        }
+    }
+
     /// Codes every vertex. `VEL`: 0 no base velocity, 1 the vertex's own, 2 the mean over the
     /// vertex and its neighbours (`mean`, part of the format; a copy takes its first copy's).
-    /// `FIELD`: the motion field is added to the base.
-    fn run<L: Lanes, const VEL: u8, const FIELD: bool>(&mut self, lanes: &mut L) -> Result<(), String> {
+    /// `FIELD`: the motion field is added to the base. `SIGNS`: each residual's sign is coded in
+    /// the context of the previous vertex's residual on its axis (zero, positive, negative).
+    fn run<L: Lanes, const VEL: u8, const FIELD: bool, const SIGNS: bool>(
+        &mut self,
+        lanes: &mut L,
+    ) -> Result<(), String> {
         let n = self.prev.len();
         let s = self.step as i64;
         // Indexed by vertex, with a zero entry at n for the slots' padding (never written; the
@@ -613,6 +647,8 @@ impl Frame<'_, '_> {
         if VEL == 2 {
             self.smooth.reserve(n);
         }
+        // SIGNS: the previous vertex's residuals (none before the first).
+        let mut last = [0i32; 3];
         for v in 0..n {
             let p = self.prev[v];
             let twin = self.twin.get(v).map_or(usize::MAX, |&t| t as usize);
@@ -704,17 +740,22 @@ impl Frame<'_, '_> {
                 pred[a] = (p[a] as i64 + base[a] as i64 + c).clamp(-(1 << 29), 1 << 29) as i32;
             }
             let ctx = if twin < v { TWIN_CTX } else { ctx_of(acc[3], cnt) };
+            // The sign contexts: 0 (none, or the previous residual zero), 1 (it was positive), 2.
+            let sign: [usize; 3] = if SIGNS { last.map(|x| (x > 0) as usize + 2 * (x < 0) as usize) } else { [0; 3] };
             // Encoder: nearest lattice point, then the cheapest (in bits) one toward the prediction
             // that still meets the bound.
             let want: [i32; 3] = match self.enc {
-                Some(e) => choose_residual(e, v, pred, self.step, &self.resid[ctx]),
+                Some(e) => choose_residual(e, v, pred, self.step, &self.resid[ctx], sign),
                 None => [0; 3],
             };
             let mut q = [0i32; 3];
             let mut d = [0i32; 4];
             let mut rabs = 0u64;
             for a in 0..3 {
-                let r = self.resid[ctx][a].code(&mut LaneIo { lanes: &mut *lanes, lane: a }, want[a]);
+                let r = self.resid[ctx][a].code_in(&mut LaneIo { lanes: &mut *lanes, lane: a }, want[a], sign[a]);
+                if SIGNS {
+                    last[a] = r;
+                }
                 let x = pred[a] as i64 + r as i64 * s;
                 if x.abs() > 1 << 29 {
                     return Err(format!("vertex {v}: position out of range"));
@@ -764,7 +805,7 @@ mod tests {
     /// The encoder's shortcuts decide its work, never its output: a frame coded in one lane or in
     /// three lanes first ([`LaneHint`]) and a field coded from given node vectors give the same
     /// payload, reconstruction and models as the plain path, for frames under and over
-    /// [`LANES_MIN`].
+    /// [`LANES_MIN`], with and without sign contexts; and the decoder reconstructs the same.
     #[test]
     fn encoder_shortcuts_do_not_change_the_payload() {
         let (rings, segments) = crate::synthetic::tube_shape(1500);
@@ -784,7 +825,9 @@ mod tests {
                 if noise == 0 { prev.iter().map(|p| [p[0] + 30, p[1] - 20, p[2] + 10]).collect() } else { snap(0.2) };
             let orig: Vec<[i32; 3]> =
                 moved.iter().map(|p| p.map(|x| x + rnd(2 * noise + 1) as i32 - noise as i32)).collect();
-            for (predictor, field) in [(1, 0), (3, 0), (3, 2), (2, 3)] {
+            for ((predictor, field), signs) in
+                [(1, 0), (3, 0), (3, 2), (2, 3)].into_iter().zip([false, true, false, true])
+            {
                 let fit = (field > 0).then(|| crate::field::fit(&prev, &orig, field));
                 let code = |hint: LaneHint, given: bool| {
                     let e = PredictEnc {
@@ -793,6 +836,7 @@ mod tests {
                         predictor,
                         field,
                         field_fit: if given { fit.as_deref() } else { None },
+                        signs,
                     };
                     let mut m = PredictModels::default();
                     let mut scratch = PredictScratch::default();
@@ -800,11 +844,19 @@ mod tests {
                     (payload, rec, format!("{:?}", m.resid))
                 };
                 let plain = code(LaneHint::Both, false);
+                let what = format!("predictor {predictor}, field {field}, signs {signs}");
                 for hint in [LaneHint::One, LaneHint::Three] {
-                    assert_eq!(code(hint, false), plain, "{hint:?} first, predictor {predictor}, field {field}");
+                    assert_eq!(code(hint, false), plain, "{hint:?} first, {what}");
                 }
-                assert_eq!(code(LaneHint::One, true), plain, "given fit, predictor {predictor}, field {field}");
-                assert_eq!(code(LaneHint::Both, true), plain, "both, predictor {predictor}, field {field}");
+                assert_eq!(code(LaneHint::One, true), plain, "given fit, {what}");
+                assert_eq!(code(LaneHint::Both, true), plain, "both, {what}");
+                // The decoder reconstructs what the encoder did, and its models end the same.
+                let mut m = PredictModels::default();
+                let mut scratch = PredictScratch::default();
+                let dec =
+                    decode_predict::<true>(&plain.0, true, true, &prev, Some(&prev2), &adj, 7, &mut m, &mut scratch);
+                assert_eq!(dec.as_ref(), Ok(&plain.1), "decoded, {what}");
+                assert_eq!(format!("{:?}", m.resid), plain.2, "decoder's models, {what}");
                 sizes.push(plain.0.len());
             }
         }

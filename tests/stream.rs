@@ -174,6 +174,16 @@ const FORMAT5: [(&str, u64); 5] = [
     ("fox-walk-0.1-v5.hym", 0xabda_d9ab_5104_30ae),
 ];
 
+/// The same for version 6, written by the last version-6 build (68e2e64) from the version-5
+/// fixtures' decoded animations (fox-walk from `samples/fox-walk`), with the same options.
+const FORMAT6: [(&str, u64); 5] = [
+    ("lanes-v6.hym", 0x3877_ec4b_6b28_0602),
+    ("bend-v6.hym", 0x02d0_0e41_d54e_c257),
+    ("octree-v6.hym", 0xbf54_cadf_46cf_d7e8),
+    ("delta-v6.hym", 0x7a50_8933_8b02_245e),
+    ("fox-walk-0.1-v6.hym", 0xabda_d9ab_5104_30ae),
+];
+
 fn fixture(name: &str) -> Vec<u8> {
     let p = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
     std::fs::read(&p).unwrap_or_else(|e| panic!("{p}: {e}"))
@@ -181,12 +191,12 @@ fn fixture(name: &str) -> Vec<u8> {
 
 #[test]
 fn format_versions_read_and_refused() {
-    for (name, want) in FORMAT5 {
+    for (version, (name, want)) in FORMAT5.into_iter().map(|f| (5, f)).chain(FORMAT6.into_iter().map(|f| (6, f))) {
         let bytes = fixture(name);
         let mut dec = Decoder::new(bytes.clone()).unwrap();
-        assert_eq!(dec.header().version, 5, "{name}");
+        assert_eq!(dec.header().version, version, "{name}");
         let out = dec.decode_all().unwrap();
-        assert_eq!(digest(&out.frames), want, "{name} decodes to other bits than version 5's decoder wrote");
+        assert_eq!(digest(&out.frames), want, "{name} decodes to other bits than version {version}'s decoder wrote");
         // Its frames are all under LANES_MIN bytes: as version 3 (where every predictive frame is
         // one lane) it is the same stream. Its triangles' candidates all lie among the newest 64
         // open edges, so as version 4 (where they were looked for among all) it is the same too.
@@ -200,18 +210,21 @@ fn format_versions_read_and_refused() {
             }
         }
     }
-    // This build writes version 6, whose range coder is another: read as version 5, the same bytes
-    // are other decisions.
+    // This build writes version 7, whose predictive frames have one more header bit: read as
+    // version 6 (or, with its other range coder, 5), the same bytes are other decisions.
     let (anim, bytes) = sample(0);
     let mut dec = Decoder::new(bytes.clone()).unwrap();
-    assert_eq!(dec.header().version, 6);
+    assert_eq!(dec.header().version, 7);
+    assert!(dec.frames().iter().any(|e| e.kind == FrameKind::Predict));
     let out = dec.decode_all().unwrap();
     assert!(common::max_error(&anim, &out.frames).0 <= dec.header().max_error);
-    let as_v5 = Decoder::new(with_version(&bytes, 5)).and_then(|mut d| d.decode_all());
-    assert!(as_v5.map_or(true, |a| a.frames != out.frames));
-    for v in [1u16, 2, 7, 0xFFFF] {
+    for old in [5u16, 6] {
+        let as_old = Decoder::new(with_version(&bytes, old)).and_then(|mut d| d.decode_all());
+        assert!(as_old.map_or(true, |a| a.frames != out.frames), "read as version {old}");
+    }
+    for v in [1u16, 2, 8, 0xFFFF] {
         let e = Decoder::new(with_version(&bytes, v)).err().unwrap().to_string();
-        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 6"), "{e}");
+        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 7"), "{e}");
     }
 }
 
