@@ -605,11 +605,22 @@ struct IntervalCoder {
     /// Per predictive candidate (predictor + 4 x field level), its bytes in the last frame (0: not
     /// tried yet), for its [`LaneHint`] (which decides the work, not the bytes).
     cand_len: [usize; 16],
+    /// Frames to go before the sign-context trial runs again (it runs on every frame while it
+    /// comes close to paying, else on every [`SIGN_PROBE`]th).
+    sign_wait: u32,
 }
 
 impl IntervalCoder {
     fn new(mode: Mode, keep: bool) -> Self {
-        IntervalCoder { mode, models: Models::default(), prev: None, prev2: None, keep, cand_len: [0; 16] }
+        IntervalCoder {
+            mode,
+            models: Models::default(),
+            prev: None,
+            prev2: None,
+            keep,
+            cand_len: [0; 16],
+            sign_wait: 0,
+        }
     }
 
     fn code(&mut self, ctx: &Ctx<'_>, orig: &[[i32; 3]], backend: &mut dyn Backend) -> CodedFrame {
@@ -655,6 +666,7 @@ impl IntervalCoder {
                     (enc.finish(), rec, m, params.q)
                 };
                 let cand_len = &self.cand_len;
+                let try_signs = self.sign_wait == 0;
                 let run_predict = || {
                     // Predictor x field level, all tried (in parallel on the CPU). The field's fit
                     // at a level is the same for every predictor: fit once per level, then code the
@@ -694,9 +706,14 @@ impl IntervalCoder {
                         lens[c.3] = c.0.len();
                     }
                     let best = cands.into_iter().min_by_key(|c| (c.0.len(), c.3 % 4, c.3 / 4)).unwrap();
+                    if !try_signs {
+                        return (best, lens, false);
+                    }
                     let signed = code(best.3, true, LaneHint::after(best.0.len()));
-                    let pick = if signed.0.len() * SIGN_GAIN.1 <= best.0.len() * SIGN_GAIN.0 { signed } else { best };
-                    (pick, lens)
+                    let (n, b) = (signed.0.len(), best.0.len());
+                    // Kept at SIGN_GAIN; tried again next frame from half that gain.
+                    let promising = n * 2 * SIGN_GAIN.1 <= b * (SIGN_GAIN.0 + SIGN_GAIN.1);
+                    (if n * SIGN_GAIN.1 <= b * SIGN_GAIN.0 { signed } else { best }, lens, promising)
                 };
                 let want_octree = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Octree);
                 let want_delta = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Delta);
@@ -718,12 +735,17 @@ impl IntervalCoder {
                 };
                 // Every candidate's size for the next frame's hints; the smallest kept, ties to the
                 // first in (predictor, level) order.
-                let predict = predict.map(|(pick, lens)| {
+                let predict = predict.map(|(pick, lens, promising)| {
                     for (k, &l) in lens.iter().enumerate() {
                         if l > 0 {
                             self.cand_len[k] = l;
                         }
                     }
+                    self.sign_wait = match (try_signs, promising) {
+                        (true, true) => 0,
+                        (true, false) => SIGN_PROBE - 1,
+                        (false, _) => self.sign_wait - 1,
+                    };
                     pick
                 });
                 let mut stats = FrameStats {
@@ -782,6 +804,9 @@ impl IntervalCoder {
 /// A predictive frame with sign contexts is kept when it is at most `SIGN_GAIN.0 / SIGN_GAIN.1`
 /// of the size without them.
 const SIGN_GAIN: (usize, usize) = (98, 100);
+/// Where the sign contexts did not pay, the trial waits this many frames (it costs a candidate's
+/// coding, after the others).
+const SIGN_PROBE: u32 = 8;
 
 fn encode_interval_mode(
     ctx: &Ctx<'_>,
