@@ -733,8 +733,8 @@ impl IntervalCoder {
                     let o = want_octree.then(|| run_octree(backend));
                     (o, (want_delta.then(|| run_delta(backend)), want_predict.then(run_predict)))
                 };
-                // Every candidate's size for the next frame's hints; the smallest kept, ties to the
-                // first in (predictor, level) order.
+                // Every candidate's size for the next frame's hints, and when the sign trial runs
+                // next.
                 let predict = predict.map(|(pick, lens, promising)| {
                     for (k, &l) in lens.iter().enumerate() {
                         if l > 0 {

@@ -2,7 +2,8 @@
 //!
 //! A value is coded as: is-zero (adaptive), sign (adaptive, in one of three contexts the caller
 //! picks), then the magnitude's Elias-gamma class in unary (one adaptive context per position), then
-//! its two highest mantissa bits (adaptive, by class) and the rest raw. Callers pick among several [`IntModel`]s to condition on context.
+//! its two highest mantissa bits (adaptive, by class) and the rest raw. Callers pick among several
+//! [`IntModel`]s to condition on context.
 //!
 //! Every function takes a [`BitIo`], so the encoder and the decoder run the same code: the encoder
 //! passes the value and gets it back, the decoder passes anything and gets the decoded value.
