@@ -88,6 +88,33 @@ impl Field {
         self.cells[(c[2] * m + c[1]) * m + c[0]].at(u)
     }
 
+    /// [`Field::motion`] at every position of `ps`, into `out` (cleared first). The same integers
+    /// on every machine; where the CPU has SSE4.1 the loop is compiled for it (the interpolation's
+    /// 32-bit vector multiplies are one instruction there, about six in SSE2), chosen at run time.
+    pub fn motion_all(&self, ps: &[[i32; 3]], out: &mut Vec<[i32; 3]>) {
+        out.clear();
+        out.reserve(ps.len());
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("sse4.1") {
+            // SAFETY: the CPU has the feature the function is compiled for.
+            unsafe { self.motion_all_sse41(ps, out) };
+            return;
+        }
+        out.extend(ps.iter().map(|&p| self.motion(p)));
+    }
+
+    /// [`Field::motion_all`]'s loop compiled for SSE4.1.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "sse4.1")]
+    unsafe fn motion_all_sse41(&self, ps: &[[i32; 3]], out: &mut Vec<[i32; 3]>) {
+        let m = self.m();
+        out.extend(ps.iter().map(|&p| {
+            let (c, u) = self.locate(p);
+            // SAFETY: this function runs only where the CPU has SSE4.1.
+            unsafe { self.cells[(c[2] * m + c[1]) * m + c[0]].at_sse41(u) }
+        }));
+    }
+
     /// The reference form of [`Field::motion`]: [`trilerp`] of the gathered corners.
     #[cfg(test)]
     fn motion_reference(&self, p: [i32; 3]) -> [i32; 3] {
@@ -270,6 +297,11 @@ mod tests {
                 for p in &prev {
                     assert_eq!(f.motion(*p), f.motion_reference(*p), "level {level} scale {scale} at {p:?}");
                 }
+                // The batch form (SSE4.1 where the CPU has it) gives the same vectors.
+                let mut all = Vec::new();
+                f.motion_all(&prev, &mut all);
+                let one: Vec<[i32; 3]> = prev.iter().map(|&p| f.motion(p)).collect();
+                assert_eq!(all, one, "level {level} scale {scale}");
             }
         }
     }

@@ -129,6 +129,8 @@ pub struct PredictScratch {
     pub spare: Vec<[i32; 3]>,
     vel: Vec<[i32; 3]>,
     smooth: Vec<[i32; 3]>,
+    /// The motion field at each vertex (frames with a field).
+    motion: Vec<[i32; 3]>,
 }
 
 /// Encoder-side inputs of one predictive frame.
@@ -331,11 +333,16 @@ fn code_predict<L: Lanes>(
         // The zero entry the adjacency slots' padding points to.
         scratch.vel.push([0; 3]);
     }
+    // The field depends on the previous frame alone: evaluated for every vertex first, in a loop
+    // of its own (vectorised, and out of the way of the decoding's dependency chain).
+    if let Some(f) = &field {
+        f.motion_all(prev, &mut scratch.motion);
+    }
     let mut frame = Frame {
         prev,
         adj,
         twin,
-        field: field.as_ref(),
+        motion: if field.is_some() { &scratch.motion } else { &[] },
         vel: &scratch.vel,
         step,
         corr: predictor > 0,
@@ -596,7 +603,8 @@ struct Frame<'a, 'e> {
     adj: &'a Adjacency,
     /// Per vertex its first copy (`u32::MAX`: none), or empty.
     twin: &'a [u32],
-    field: Option<&'a crate::field::Field>,
+    /// Per vertex the motion field's vector (frames with a field; [`crate::field::Field::motion`]).
+    motion: &'a [[i32; 3]],
     /// Per vertex `prev - prev2` (velocity modes only), then a zero entry.
     vel: &'a [[i32; 3]],
     step: i32,
@@ -726,11 +734,9 @@ impl<'a, 'e> Frame<'a, 'e> {
                 base = self.vel[v];
             }
             if FIELD {
-                if let Some(f) = self.field {
-                    let m = f.motion(p);
-                    for a in 0..3 {
-                        base[a] += m[a];
-                    }
+                let m = self.motion[v];
+                for a in 0..3 {
+                    base[a] += m[a];
                 }
             }
             let mut pred = [0i32; 3];

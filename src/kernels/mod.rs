@@ -95,6 +95,38 @@ impl CellEdges {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+impl CellEdges {
+    /// [`CellEdges::at`] in SSE4.1 vectors: each lerp of an edge is one 32-bit multiply over the
+    /// four lanes (the fourth zero), the same integers.
+    ///
+    /// # Safety
+    /// The CPU must have SSE4.1.
+    #[target_feature(enable = "sse4.1")]
+    #[inline]
+    pub unsafe fn at_sse41(&self, u: [i32; 3]) -> [i32; 3] {
+        use std::arch::x86_64::*;
+        let half = _mm_set1_epi32(FRAC_ONE / 2);
+        // a + ((d * u + 128) >> 8), lane by lane: `lerp4`.
+        macro_rules! lerp {
+            ($a:expr, $d:expr, $u:expr) => {
+                _mm_add_epi32($a, _mm_srai_epi32::<{ FRAC_BITS as i32 }>(_mm_add_epi32(_mm_mullo_epi32($d, $u), half)))
+            };
+        }
+        // SAFETY: each row is four i32, 16 bytes; unaligned loads and store.
+        let ld = |r: &[i32; 4]| unsafe { _mm_loadu_si128(r.as_ptr().cast()) };
+        let ux = _mm_set1_epi32(u[0]);
+        let x: [__m128i; 4] = std::array::from_fn(|j| lerp!(ld(&self.lo[j]), ld(&self.d[j]), ux));
+        let uy = _mm_set1_epi32(u[1]);
+        let f0 = lerp!(x[0], _mm_sub_epi32(x[1], x[0]), uy);
+        let f1 = lerp!(x[2], _mm_sub_epi32(x[3], x[2]), uy);
+        let out = lerp!(f0, _mm_sub_epi32(f1, f0), _mm_set1_epi32(u[2]));
+        let mut o = [0i32; 4];
+        unsafe { _mm_storeu_si128(o.as_mut_ptr().cast(), out) };
+        [o[0], o[1], o[2]]
+    }
+}
+
 /// `lerp` with `b - a` given, lane by lane: `a + ((d * u + 128) >> 8)`, the same integers as
 /// [`lerp`] (`|d| < 2^23` and `u <= 256`, so the product fits in 32 bits; written as a wrapping
 /// product, which the compiler turns into vector multiplies on every x86-64).
