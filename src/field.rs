@@ -95,7 +95,7 @@ impl Field {
         out.clear();
         out.reserve(ps.len());
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("sse4.1") {
+        if crate::kernels::sse41() {
             // SAFETY: the CPU has the feature the function is compiled for.
             unsafe { self.motion_all_sse41(ps, out) };
             return;
@@ -297,11 +297,15 @@ mod tests {
                 for p in &prev {
                     assert_eq!(f.motion(*p), f.motion_reference(*p), "level {level} scale {scale} at {p:?}");
                 }
-                // The batch form (SSE4.1 where the CPU has it) gives the same vectors.
-                let mut all = Vec::new();
-                f.motion_all(&prev, &mut all);
+                // The batch form, in SSE4.1 where the CPU has it and portable, gives the same vectors.
                 let one: Vec<[i32; 3]> = prev.iter().map(|&p| f.motion(p)).collect();
-                assert_eq!(all, one, "level {level} scale {scale}");
+                for portable in [false, true] {
+                    crate::kernels::PORTABLE.with(|p| p.set(portable));
+                    let mut all = Vec::new();
+                    f.motion_all(&prev, &mut all);
+                    assert_eq!(all, one, "level {level} scale {scale} portable {portable}");
+                }
+                crate::kernels::PORTABLE.with(|p| p.set(false));
             }
         }
     }

@@ -626,7 +626,7 @@ impl<'a, 'e> Frame<'a, 'e> {
     /// The copy of [`Frame::run`] for a base and, `SIGNS`, a sign mode.
     fn run_for<L: Lanes, const SIGNS: bool>(vel: Velocity, field: bool) -> Run<'a, 'e, L> {
         #[cfg(target_arch = "x86_64")]
-        if vel == Velocity::Smooth && std::arch::is_x86_feature_detected!("sse4.1") {
+        if vel == Velocity::Smooth && crate::kernels::sse41() {
             return if field { Frame::run_sse41::<L, 2, true, SIGNS> } else { Frame::run_sse41::<L, 2, false, SIGNS> };
         }
         match (vel, field) {
@@ -887,13 +887,29 @@ mod tests {
                 }
                 assert_eq!(code(LaneHint::One, true), plain, "given fit, {what}");
                 assert_eq!(code(LaneHint::Both, true), plain, "both, {what}");
-                // The decoder reconstructs what the encoder did, and its models end the same.
-                let mut m = PredictModels::default();
-                let mut scratch = PredictScratch::default();
-                let dec =
-                    decode_predict::<true>(&plain.0, true, true, &prev, Some(&prev2), &adj, 7, &mut m, &mut scratch);
-                assert_eq!(dec.as_ref(), Ok(&plain.1), "decoded, {what}");
-                assert_eq!(format!("{:?}", m.resid), plain.2, "decoder's models, {what}");
+                // The portable copies of the loops (where this CPU runs SSE4.1 ones) code the same.
+                crate::kernels::PORTABLE.with(|p| p.set(true));
+                assert_eq!(code(LaneHint::Both, false), plain, "portable, {what}");
+                // The decoder reconstructs what the encoder did, and its models end the same, in
+                // either copy.
+                for portable in [true, false] {
+                    crate::kernels::PORTABLE.with(|p| p.set(portable));
+                    let mut m = PredictModels::default();
+                    let mut scratch = PredictScratch::default();
+                    let dec = decode_predict::<true>(
+                        &plain.0,
+                        true,
+                        true,
+                        &prev,
+                        Some(&prev2),
+                        &adj,
+                        7,
+                        &mut m,
+                        &mut scratch,
+                    );
+                    assert_eq!(dec.as_ref(), Ok(&plain.1), "decoded, portable {portable}, {what}");
+                    assert_eq!(format!("{:?}", m.resid), plain.2, "decoder's models, portable {portable}, {what}");
+                }
                 sizes.push(plain.0.len());
             }
         }

@@ -95,6 +95,31 @@ impl CellEdges {
     }
 }
 
+/// Whether the SSE4.1 copies of the per-vertex loops run ([`crate::field::Field::motion_all`],
+/// predictor 3's loop): the CPU has SSE4.1. They give the same integers as the portable ones, which
+/// the unit tests check by switching them off ([`PORTABLE`]).
+#[inline]
+pub fn sse41() -> bool {
+    #[cfg(test)]
+    if PORTABLE.with(|p| p.get()) {
+        return false;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("sse4.1")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Unit tests: run the portable copies even where the CPU has SSE4.1 (this thread).
+    pub static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 #[cfg(target_arch = "x86_64")]
 impl CellEdges {
     /// [`CellEdges::at`] in SSE4.1 vectors: each lerp of an edge is one 32-bit multiply over the
