@@ -83,9 +83,16 @@ impl Field {
     /// corners, computed from the cell's precomputed edges (the same integers, about half the work).
     #[inline(always)]
     pub fn motion(&self, p: [i32; 3]) -> [i32; 3] {
+        let (cell, u) = self.cell_of(p);
+        cell.at(u)
+    }
+
+    /// The cell of `p` and `p`'s local coordinates in it: what [`Field::motion`] interpolates.
+    #[inline(always)]
+    fn cell_of(&self, p: [i32; 3]) -> (&CellEdges, [i32; 3]) {
         let (c, u) = self.locate(p);
         let m = self.m();
-        self.cells[(c[2] * m + c[1]) * m + c[0]].at(u)
+        (&self.cells[(c[2] * m + c[1]) * m + c[0]], u)
     }
 
     /// [`Field::motion`] at every position of `ps`, into `out` (cleared first). The same integers
@@ -107,11 +114,10 @@ impl Field {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "sse4.1")]
     unsafe fn motion_all_sse41(&self, ps: &[[i32; 3]], out: &mut Vec<[i32; 3]>) {
-        let m = self.m();
         out.extend(ps.iter().map(|&p| {
-            let (c, u) = self.locate(p);
+            let (cell, u) = self.cell_of(p);
             // SAFETY: this function runs only where the CPU has SSE4.1.
-            unsafe { self.cells[(c[2] * m + c[1]) * m + c[0]].at_sse41(u) }
+            unsafe { cell.at_sse41(u) }
         }));
     }
 

@@ -97,21 +97,16 @@ impl CellEdges {
 
 /// Whether the SSE4.1 copies of the per-vertex loops run ([`crate::field::Field::motion_all`],
 /// predictor 3's loop): the CPU has SSE4.1. They give the same integers as the portable ones, which
-/// the unit tests check by switching them off ([`PORTABLE`]).
+/// the unit tests check by switching them off ([`PORTABLE`]). Elsewhere than on x86-64 only the
+/// portable copies exist.
+#[cfg(target_arch = "x86_64")]
 #[inline]
 pub fn sse41() -> bool {
     #[cfg(test)]
     if PORTABLE.with(|p| p.get()) {
         return false;
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("sse4.1")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    std::arch::is_x86_feature_detected!("sse4.1")
 }
 
 #[cfg(test)]
