@@ -455,6 +455,76 @@ impl Walk {
     }
 }
 
+/// Moves `v` to the front of the first `len` entries of `list`, or puts it there (the others move
+/// down one, the last one out when the list is full). In SSE2 vectors on x86-64: the list is eight
+/// vectors, found and shifted with no branch (a scan that stops where it finds `v` mispredicts
+/// its exit, and the shift was a call to `memmove`); [`move_to_front_portable`] elsewhere.
+#[inline(always)]
+fn move_to_front(list: &mut [u32; VERTS], len: &mut usize, v: u32) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[cfg(test)]
+        if crate::kernels::PORTABLE.with(|p| p.get()) {
+            return move_to_front_portable(list, len, v);
+        }
+        move_to_front_sse2(list, len, v)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    move_to_front_portable(list, len, v)
+}
+
+/// [`move_to_front`] one entry at a time.
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+fn move_to_front_portable(list: &mut [u32; VERTS], len: &mut usize, v: u32) {
+    let pos = (0..*len).find(|&i| list[i] == v).unwrap_or_else(|| {
+        *len = (*len + 1).min(VERTS);
+        *len - 1
+    });
+    list.copy_within(0..pos, 1);
+    list[0] = v;
+}
+
+/// [`move_to_front`] in SSE2 (part of every x86-64 CPU).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn move_to_front_sse2(list: &mut [u32; VERTS], len: &mut usize, v: u32) {
+    use std::arch::x86_64::*;
+    const CHUNKS: usize = VERTS / 4;
+    // SAFETY: SSE2 is in every x86-64 CPU; the loads and stores are the list's own 128 bytes.
+    unsafe {
+        let p = list.as_mut_ptr() as *mut __m128i;
+        let x: [__m128i; CHUNKS] = std::array::from_fn(|j| _mm_loadu_si128(p.add(j)));
+        let want = _mm_set1_epi32(v as i32);
+        let eq: [__m128i; CHUNKS] = std::array::from_fn(|j| _mm_cmpeq_epi32(x[j], want));
+        // One bit per entry: the 32-bit masks packed to bytes, four vectors to sixteen bits.
+        let half = |e: &[__m128i]| {
+            let a = _mm_packs_epi32(e[0], e[1]);
+            let b = _mm_packs_epi32(e[2], e[3]);
+            _mm_movemask_epi8(_mm_packs_epi16(a, b)) as u32 & 0xffff
+        };
+        let live = (1u64 << *len) - 1;
+        let hits = (half(&eq[..4]) as u64 | (half(&eq[4..]) as u64) << 16) & live;
+        let pos = if hits != 0 {
+            hits.trailing_zeros() as usize
+        } else {
+            *len = (*len + 1).min(VERTS);
+            *len - 1
+        };
+        // Entry i takes entry i - 1 for i <= pos (entry 0 takes v), and stays otherwise.
+        let limit = _mm_set1_epi32(pos as i32 + 1);
+        let mut carry = _mm_cvtsi32_si128(v as i32);
+        let mut idx = _mm_setr_epi32(0, 1, 2, 3);
+        for (j, &xj) in x.iter().enumerate() {
+            let shifted = _mm_or_si128(_mm_slli_si128::<4>(xj), carry);
+            carry = _mm_srli_si128::<12>(xj);
+            let take = _mm_cmplt_epi32(idx, limit);
+            let out = _mm_or_si128(_mm_and_si128(take, shifted), _mm_andnot_si128(take, xj));
+            _mm_storeu_si128(p.add(j), out);
+            idx = _mm_add_epi32(idx, _mm_set1_epi32(4));
+        }
+    }
+}
+
 /// Coding state shared by encoder and decoder.
 struct State {
     m: Models,
@@ -475,12 +545,7 @@ impl State {
     /// Marks `v` used: it becomes the most recent entry of the vertex list.
     fn touch(&mut self, v: u32) {
         self.next = self.next.max(v as u64 + 1);
-        let pos = (0..self.vert_len).find(|&i| self.verts[i] == v).unwrap_or_else(|| {
-            self.vert_len = (self.vert_len + 1).min(VERTS);
-            self.vert_len - 1
-        });
-        self.verts.copy_within(0..pos, 1);
-        self.verts[0] = v;
+        move_to_front(&mut self.verts, &mut self.vert_len, v);
     }
 
     /// Codes one vertex of kind `kind` (`want` for the encoder): fresh, one of `near`, recently
@@ -754,6 +819,29 @@ mod tests {
         }
         let bytes = round_trip(&tris, (around * rings) as usize);
         assert!(bytes * 8 < tris.len() * 5, "{} bits per triangle", bytes as f64 * 8.0 / tris.len() as f64);
+    }
+
+    #[test]
+    fn move_to_front_matches_a_plain_list() {
+        // The vectorised list against a `Vec` kept by definition, on small and large vertex ranges
+        // (mostly hits, mostly misses), with the unused entries holding stale values and 0.
+        for (range, portable) in [3u64, 20, 40, 1000].into_iter().flat_map(|r| [(r, false), (r, true)]) {
+            crate::kernels::PORTABLE.with(|p| p.set(portable));
+            let mut rnd = crate::test_rng::lcg(range);
+            let (mut list, mut len) = ([0u32; VERTS], 0usize);
+            let mut plain: Vec<u32> = Vec::new();
+            for _ in 0..5000 {
+                let v = rnd(range) as u32;
+                move_to_front(&mut list, &mut len, v);
+                if let Some(i) = plain.iter().position(|&x| x == v) {
+                    plain.remove(i);
+                }
+                plain.insert(0, v);
+                plain.truncate(VERTS);
+                assert_eq!(&list[..len], &plain[..], "portable: {portable}");
+            }
+        }
+        crate::kernels::PORTABLE.with(|p| p.set(false));
     }
 
     #[test]
