@@ -414,7 +414,17 @@ struct Near {
     len: usize,
 }
 
+/// Where a coded vertex's candidates come from: none (a vertex of a triangle coded as three), the
+/// open edges at an edge's ends (looked at only if the vertex is not fresh), or a list found already.
+enum Cands {
+    None,
+    Edge { a: u32, b: u32, limit: u32 },
+    Found(Near),
+}
+
 impl Near {
+    const EMPTY: Near = Near { v: [0; NEAR], len: 0 };
+
     fn as_slice(&self) -> &[u32] {
         &self.v[..self.len]
     }
@@ -555,10 +565,18 @@ impl State {
         io: &mut B,
         want: Option<u32>,
         kind: usize,
-        near: &[u32],
+        cands: Cands,
         reference: Option<u32>,
     ) -> Result<u32, String> {
         let fresh = io.bit(&mut self.m.fresh[kind], want.is_some_and(|w| w as u64 == self.next));
+        let near = match cands {
+            Cands::None => Near::EMPTY,
+            // Only now that the vertex is known not to be fresh (about half the third vertices are).
+            Cands::Edge { a, b, limit } if !fresh => self.open.near(a, b, self.next, limit).0,
+            Cands::Edge { .. } => Near::EMPTY,
+            Cands::Found(near) => near,
+        };
+        let near = near.as_slice();
         let v = if fresh {
             self.next as i64
         } else if let Some(i) = self.near_vertex(io, want, near)? {
@@ -712,17 +730,24 @@ pub fn code_triangles<B: BitIo>(
                 2
             };
             let [a, b] = st.open.edge[slot];
-            let (near, looked) = st.open.near(a, b, st.next, limit);
-            looked_in_all += looked as u64;
-            if looked_in_all > budget {
-                return Err(format!(
-                    "triangle {t}: this version-3/4 triangle block walks more than {LEGACY_WALK} open edges a \
-                     triangle for its candidates (quadratic work); it is not read (re-encode from the source)"
-                ));
-            }
-            let near = near.as_slice();
+            let cands = match walk {
+                NearWalk::Capped => Cands::Edge { a, b, limit },
+                // The legacy budget counts every triangle's walk, so it is walked whether needed or not.
+                NearWalk::Uncapped => {
+                    let (near, looked) = st.open.near(a, b, st.next, limit);
+                    looked_in_all += looked as u64;
+                    if looked_in_all > budget {
+                        return Err(format!(
+                            "triangle {t}: this version-3/4 triangle block walks more than {LEGACY_WALK} open edges \
+                             a triangle for its candidates (quadratic work); it is not read (re-encode from the \
+                             source)"
+                        ));
+                    }
+                    Cands::Found(near)
+                }
+            };
             let third = st
-                .vertex(io, want.map(|w| w[(r + 2) % 3]), THIRD, near, Some(a.max(b)))
+                .vertex(io, want.map(|w| w[(r + 2) % 3]), THIRD, cands, Some(a.max(b)))
                 .map_err(|m| format!("triangle {t}: {m}"))?;
             let mut tri = [0u32; 3];
             tri[r] = a;
@@ -737,7 +762,7 @@ pub fn code_triangles<B: BitIo>(
             for j in 0..3 {
                 let (kind, reference) = if j == 0 { (FIRST, None) } else { (LATER, Some(tri[j - 1])) };
                 tri[j] = st
-                    .vertex(io, want.map(|w| w[j]), kind, &[], reference)
+                    .vertex(io, want.map(|w| w[j]), kind, Cands::None, reference)
                     .map_err(|m| format!("triangle {t}: {m}"))?;
                 st.touch(tri[j]);
             }
