@@ -332,17 +332,15 @@ impl<'a, const WIDE: bool> RangeDecoderOf<'a, WIDE> {
         bit
     }
 
+    /// Raw bits, branch-free like [`RangeDecoderOf::bit`]: a raw bit is a coin toss, so a branch
+    /// on it mispredicts half the time.
     pub fn bits(&mut self, nbits: u32) -> u32 {
         let mut v = 0u32;
         for _ in 0..nbits {
             self.range >>= 1;
-            let b = if self.code >= self.range {
-                self.code -= self.range;
-                1
-            } else {
-                0
-            };
-            v = (v << 1) | b;
+            let b = self.code >= self.range;
+            self.code -= self.range & (b as u64).wrapping_neg();
+            v = (v << 1) | b as u32;
             self.normalize();
         }
         v
