@@ -166,6 +166,16 @@ fn select_bit(mut w: u64, r: u32) -> usize {
     w.trailing_zeros() as usize
 }
 
+/// The position of the `r`-th set bit of `w` from the highest (`r` below its popcount): what
+/// [`Ranks::newest`] asks for, where `r` is small and the set bits below it many.
+#[inline]
+fn select_bit_from_top(mut w: u64, r: u32) -> usize {
+    for _ in 0..r {
+        w &= !(1u64 << (63 - w.leading_zeros()));
+    }
+    63 - w.leading_zeros() as usize
+}
+
 impl Ranks {
     /// Appends a live slot (its index is the old length).
     fn push(&mut self) {
@@ -227,7 +237,7 @@ impl Ranks {
         for (i, &x) in self.words.iter().enumerate().rev().take(WALK_BACK_WORDS) {
             let c = x.count_ones();
             if left < c {
-                return i * 64 + select_bit(x, c - 1 - left);
+                return i * 64 + select_bit_from_top(x, left);
             }
             left -= c;
         }
