@@ -484,7 +484,7 @@ fn move_to_front(list: &mut [u32; VERTS], len: &mut usize, v: u32) {
     #[cfg(target_arch = "x86_64")]
     {
         #[cfg(test)]
-        if crate::kernels::PORTABLE.with(|p| p.get()) {
+        if crate::kernels::portable() {
             return move_to_front_portable(list, len, v);
         }
         move_to_front_sse2(list, len, v)
@@ -520,7 +520,7 @@ fn move_to_front_sse2(list: &mut [u32; VERTS], len: &mut usize, v: u32) {
         let half = |e: &[__m128i]| {
             let a = _mm_packs_epi32(e[0], e[1]);
             let b = _mm_packs_epi32(e[2], e[3]);
-            _mm_movemask_epi8(_mm_packs_epi16(a, b)) as u32 & 0xffff
+            _mm_movemask_epi8(_mm_packs_epi16(a, b)) as u32
         };
         let live = (1u64 << *len) - 1;
         let hits = (half(&eq[..4]) as u64 | (half(&eq[4..]) as u64) << 16) & live;
@@ -861,7 +861,7 @@ mod tests {
         // The vectorised list against a `Vec` kept by definition, on small and large vertex ranges
         // (mostly hits, mostly misses), with the unused entries holding stale values and 0.
         for (range, portable) in [3u64, 20, 40, 1000].into_iter().flat_map(|r| [(r, false), (r, true)]) {
-            crate::kernels::PORTABLE.with(|p| p.set(portable));
+            crate::kernels::set_portable(portable);
             let mut rnd = crate::test_rng::lcg(range);
             let (mut list, mut len) = ([0u32; VERTS], 0usize);
             let mut plain: Vec<u32> = Vec::new();
@@ -876,7 +876,7 @@ mod tests {
                 assert_eq!(&list[..len], &plain[..], "portable: {portable}");
             }
         }
-        crate::kernels::PORTABLE.with(|p| p.set(false));
+        crate::kernels::set_portable(false);
     }
 
     #[test]

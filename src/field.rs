@@ -306,12 +306,12 @@ mod tests {
                 // The batch form, in SSE4.1 where the CPU has it and portable, gives the same vectors.
                 let one: Vec<[i32; 3]> = prev.iter().map(|&p| f.motion(p)).collect();
                 for portable in [false, true] {
-                    crate::kernels::PORTABLE.with(|p| p.set(portable));
+                    crate::kernels::set_portable(portable);
                     let mut all = Vec::new();
                     f.motion_all(&prev, &mut all);
                     assert_eq!(all, one, "level {level} scale {scale} portable {portable}");
                 }
-                crate::kernels::PORTABLE.with(|p| p.set(false));
+                crate::kernels::set_portable(false);
             }
         }
     }

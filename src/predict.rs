@@ -888,12 +888,12 @@ mod tests {
                 assert_eq!(code(LaneHint::One, true), plain, "given fit, {what}");
                 assert_eq!(code(LaneHint::Both, true), plain, "both, {what}");
                 // The portable copies of the loops (where this CPU runs SSE4.1 ones) code the same.
-                crate::kernels::PORTABLE.with(|p| p.set(true));
+                crate::kernels::set_portable(true);
                 assert_eq!(code(LaneHint::Both, false), plain, "portable, {what}");
                 // The decoder reconstructs what the encoder did, and its models end the same, in
                 // either copy.
                 for portable in [true, false] {
-                    crate::kernels::PORTABLE.with(|p| p.set(portable));
+                    crate::kernels::set_portable(portable);
                     let mut m = PredictModels::default();
                     let mut scratch = PredictScratch::default();
                     let dec = decode_predict::<true>(

@@ -97,13 +97,13 @@ impl CellEdges {
 
 /// Whether the SSE4.1 copies of the per-vertex loops run ([`crate::field::Field::motion_all`],
 /// predictor 3's loop): the CPU has SSE4.1. They give the same integers as the portable ones, which
-/// the unit tests check by switching them off ([`PORTABLE`]). Elsewhere than on x86-64 only the
+/// the unit tests check by switching them off ([`portable`]). Elsewhere than on x86-64 only the
 /// portable copies exist.
 #[cfg(target_arch = "x86_64")]
 #[inline]
 pub fn sse41() -> bool {
     #[cfg(test)]
-    if PORTABLE.with(|p| p.get()) {
+    if portable() {
         return false;
     }
     std::arch::is_x86_feature_detected!("sse4.1")
@@ -111,8 +111,21 @@ pub fn sse41() -> bool {
 
 #[cfg(test)]
 thread_local! {
-    /// Unit tests: run the portable copies even where the CPU has SSE4.1 (this thread).
-    pub static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// Unit tests: run the portable copies even where the CPU has vector ones (SSE4.1 per-vertex
+    /// loops, the triangle coder's SSE2 vertex list), on this thread ([`set_portable`]).
+    static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Unit tests: whether this thread runs only the portable copies.
+#[cfg(test)]
+pub fn portable() -> bool {
+    PORTABLE.with(|p| p.get())
+}
+
+/// Unit tests: run only the portable copies on this thread (`true`), or the fastest ones again.
+#[cfg(test)]
+pub fn set_portable(on: bool) {
+    PORTABLE.with(|p| p.set(on));
 }
 
 #[cfg(target_arch = "x86_64")]
