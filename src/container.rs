@@ -7,18 +7,20 @@ use crate::error::{Error, Result};
 
 /// First 8 bytes of every `.hym` file.
 pub const MAGIC: [u8; 8] = [0x89, b'H', b'Y', b'M', b'\r', b'\n', 0x1A, b'\n'];
-/// Format version written by this build. 7: a predictive frame's header has a bit that codes its
+/// Format version written by this build. 8: a predictive frame is in three lanes from half a byte
+/// a vertex ([`crate::predict::lanes_min`]: at least 128 bytes, at most 1,024). 7 (still read: the
+/// same from 1,024 bytes for every mesh): a predictive frame's header has a bit that codes its
 /// residuals' signs in the context of the previous vertex's residual (`predict.rs`). 6 (still read:
 /// the same without the bit): every stream's range coder has a 64-bit range,
 /// renormalised 32 bits at a time (`rangecoder.rs`). 5 (still read: the same with a 32-bit range,
 /// renormalised a byte at a time): the triangle block looks for a third vertex's
 /// candidates among the newest 64 open edges at its edge's ends (`connectivity::NearWalk`). 4 (still
 /// read: the same but among all of them): predictive frames of at least
-/// [`crate::predict::LANES_MIN`] bytes are in three lanes. 3 (still read: the same but every
+/// [`crate::predict::LANES_MIN`] (1,024) bytes are in three lanes. 3 (still read: the same but every
 /// predictive frame in one lane): the triangle block is coded against all open edges
 /// (`connectivity.rs`). 2 (not read): predictive frames weld twins, give twins their own context and
 /// have the smoothed-velocity predictor. 1: a development format.
-pub const VERSION: u16 = 7;
+pub const VERSION: u16 = 8;
 /// The oldest version this build reads.
 pub const OLDEST_READ: u16 = 3;
 /// The fewest bytes a triangle block of `triangle_count` triangles may have (see `parse_head`).

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::intra::{code_intra, IntraModels};
 use crate::lattice::Lattice;
 use crate::octree::{code_octree, OctreeModels};
-use crate::predict::{code_twins, decode_predict, PredictModels, PredictScratch};
+use crate::predict::{code_twins, decode_predict, lanes_min, PredictModels, PredictScratch, LANES_MIN};
 use crate::rangecoder::{RangeDecoder, RangeDecoder32, RangeDecoderOf};
 
 struct State {
@@ -240,8 +240,14 @@ impl Decoder {
                     _ => {
                         let step = self.lattice.intra_step();
                         let (p2, models, scratch) = (s.prev2.as_deref(), &mut s.predict, &mut s.scratch);
-                        let (lanes, signs) = (self.layout.header.version >= 4, self.layout.header.version >= 7);
-                        decode_predict::<WIDE>(payload, lanes, signs, &s.prev, p2, &self.adj, step, models, scratch)
+                        let version = self.layout.header.version;
+                        let lanes_min = match version {
+                            3 => None,
+                            4..=7 => Some(LANES_MIN),
+                            _ => Some(lanes_min(s.prev.len())),
+                        };
+                        let signs = version >= 7;
+                        decode_predict::<WIDE>(payload, lanes_min, signs, &s.prev, p2, &self.adj, step, models, scratch)
                     }
                 };
                 rec.map(|rec| {

@@ -692,11 +692,12 @@ impl IntervalCoder {
                         (payload, rec, m, key)
                     };
                     // Which layouts to code first: from each candidate's last frame.
+                    let lanes_min = crate::predict::lanes_min(prev.len());
                     let cands = (0..=FIELD_LEVELS)
                         .flat_map(|field| ps.iter().map(move |&p| (p + 4 * field) as usize))
                         .collect::<Vec<_>>()
                         .into_par_iter()
-                        .map(|key| code(key, false, LaneHint::after(cand_len[key])))
+                        .map(|key| code(key, false, LaneHint::after(cand_len[key], lanes_min)))
                         .collect::<Vec<_>>();
                     // The smallest, ties to the first in (predictor, level) order; then the same
                     // with sign contexts, kept where it is SIGN_GAIN smaller (it decodes a little
@@ -709,7 +710,7 @@ impl IntervalCoder {
                     if !try_signs {
                         return (best, lens, false);
                     }
-                    let signed = code(best.3, true, LaneHint::after(best.0.len()));
+                    let signed = code(best.3, true, LaneHint::after(best.0.len(), lanes_min));
                     let (n, b) = (signed.0.len(), best.0.len());
                     // Kept at SIGN_GAIN; tried again next frame from half that gain.
                     let promising = n * 2 * SIGN_GAIN.1 <= b * (SIGN_GAIN.0 + SIGN_GAIN.1);

@@ -95,6 +95,21 @@ impl IntModel {
 
     #[inline(never)]
     fn nonzero<B: BitIo>(&mut self, io: &mut B, value: i32, sign: usize) -> i32 {
+        self.nonzero_inline(io, value, sign)
+    }
+
+    /// [`IntModel::code_in`] with the nonzero path inline too, for a caller that is out of line
+    /// itself and codes several values in a row (the coder's state stays in registers across them).
+    #[inline(always)]
+    pub fn code_in_inline<B: BitIo>(&mut self, io: &mut B, value: i32, sign: usize) -> i32 {
+        if io.bit(&mut self.zero, value == 0) {
+            return 0;
+        }
+        self.nonzero_inline(io, value, sign)
+    }
+
+    #[inline(always)]
+    fn nonzero_inline<B: BitIo>(&mut self, io: &mut B, value: i32, sign: usize) -> i32 {
         let neg = io.bit(&mut self.sign[sign], value < 0);
         let mag = self.magnitude(io, value.unsigned_abs()) as i64;
         (if neg { -mag } else { mag }) as i32

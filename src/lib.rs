@@ -111,5 +111,5 @@ pub mod internals {
         OCTREE_CHECK_WGSL,
     };
     pub use crate::octree::quantize_vectors;
-    pub use crate::predict::LANES_MIN;
+    pub use crate::predict::{lanes_min, LANES_MIN, LANES_MIN_FLOOR};
 }

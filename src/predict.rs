@@ -362,20 +362,39 @@ fn code_predict<L: Lanes>(
     Ok(rec)
 }
 
-/// Payloads of at least this many bytes are in three lanes, shorter ones in one. Part of the format
-/// (version 4 on).
+/// Payloads of at least [`lanes_min`] bytes are in three lanes, shorter ones in one: half a byte a
+/// vertex (where the decoding is bound by the range coder's dependency chain, which three coders
+/// overlap), at least [`LANES_MIN_FLOOR`] and at most this. Part of the format (version 8 on; in
+/// versions 4 to 7 this for every mesh).
 pub const LANES_MIN: usize = 1024;
+/// The least [`lanes_min`]. Part of the format (version 8 on).
+pub const LANES_MIN_FLOOR: usize = 128;
+
+/// The payload length from which a predictive frame over `vertices` vertices is three lanes
+/// (version 8 on): `ceil(vertices / 2)` within [`LANES_MIN_FLOOR`, `LANES_MIN`].
+pub fn lanes_min(vertices: usize) -> usize {
+    vertices.div_ceil(2).clamp(LANES_MIN_FLOOR, LANES_MIN)
+}
 
 /// Where a predictive frame's decisions go: lane `a` takes axis `a`'s residuals, lane 0 also the
 /// frame's parameters and field. In three lanes (three range coders) the decoder works the three
 /// axes of a vertex in parallel; in one, every lane is the same coder (`docs/FORMAT.md`).
-trait Lanes {
+trait Lanes: Sized {
+    /// Whether the frame loop codes a vertex's three residuals through [`Lanes::residuals`] (else
+    /// one by one, as they are used).
+    const GROUPED: bool = false;
     fn bit(&mut self, lane: usize, prob: &mut Prob, bit: bool) -> bool;
     fn bits(&mut self, lane: usize, value: u32, nbits: u32) -> u32;
+    /// One vertex's three residuals, axis `a` in lane `a` (the loop calls it where
+    /// [`Lanes::GROUPED`]).
+    fn residuals(&mut self, models: &mut [IntModel; 3], want: [i32; 3], sign: [usize; 3]) -> [i32; 3] {
+        std::array::from_fn(|a| models[a].code_in(&mut LaneIo { lanes: &mut *self, lane: a }, want[a], sign[a]))
+    }
 }
 
 /// Three coders, one per lane.
 impl<B: BitIo> Lanes for [B; 3] {
+    const GROUPED: bool = true;
     #[inline(always)]
     fn bit(&mut self, lane: usize, prob: &mut Prob, bit: bool) -> bool {
         self[lane].bit(prob, bit)
@@ -383,6 +402,21 @@ impl<B: BitIo> Lanes for [B; 3] {
     #[inline(always)]
     fn bits(&mut self, lane: usize, value: u32, nbits: u32) -> u32 {
         self[lane].bits(value, nbits)
+    }
+    /// Out of line with every decision inline: the three coders' state stays in registers across
+    /// the three residuals, where the integer model's nonzero path, out of line, would take it
+    /// through memory and back once a nonzero residual, on the decoding's dependency chain
+    /// (fox-walk's frames at 0.05 and 0.1 %, in three lanes from format 8, decode about 1.5 %
+    /// faster so). One lane keeps the residuals coded one by one inside the loop, as they are
+    /// used: grouped there, they measured 5–12 % slower on sequences of mostly zero residuals.
+    #[inline(never)]
+    fn residuals(&mut self, models: &mut [IntModel; 3], want: [i32; 3], sign: [usize; 3]) -> [i32; 3] {
+        let [m0, m1, m2] = models;
+        [
+            m0.code_in_inline(&mut LaneIo { lanes: &mut *self, lane: 0 }, want[0], sign[0]),
+            m1.code_in_inline(&mut LaneIo { lanes: &mut *self, lane: 1 }, want[1], sign[1]),
+            m2.code_in_inline(&mut LaneIo { lanes: &mut *self, lane: 2 }, want[2], sign[2]),
+        ]
     }
 }
 
@@ -439,13 +473,14 @@ impl<L: Lanes> BitIo for LaneIo<'_, L> {
     }
 }
 
-/// Decoder: one predictive frame from its payload; `lanes`: whether the stream's format has lanes
-/// (version 4 on; in version 3 every payload is one lane); `sign_bit`: whether its header has the
+/// Decoder: one predictive frame from its payload; `lanes_min`: the length from which the stream's
+/// payloads are three lanes (`None` in version 3, where every payload is one lane; [`LANES_MIN`] in
+/// versions 4 to 7; [`lanes_min`] from version 8); `sign_bit`: whether its header has the
 /// sign-context bit (version 7 on); `WIDE`: its range coder.
 #[allow(clippy::too_many_arguments)]
 pub fn decode_predict<const WIDE: bool>(
     payload: &[u8],
-    lanes: bool,
+    lanes_min: Option<usize>,
     sign_bit: bool,
     prev: &[[i32; 3]],
     prev2: Option<&[[i32; 3]]>,
@@ -454,7 +489,7 @@ pub fn decode_predict<const WIDE: bool>(
     models: &mut PredictModels,
     scratch: &mut PredictScratch,
 ) -> Result<Vec<[i32; 3]>, String> {
-    if lanes && payload.len() >= LANES_MIN {
+    if lanes_min.is_some_and(|m| payload.len() >= m) {
         let mut l = split_lanes(payload)?.map(RangeDecoderOf::<WIDE>::new);
         code_predict(&mut l, prev, prev2, adj, step, None, sign_bit, models, scratch)
     } else {
@@ -467,31 +502,35 @@ pub fn decode_predict<const WIDE: bool>(
 /// [`encode_predict`], never its result.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LaneHint {
-    /// Well under [`LANES_MIN`]: coded in one lane first, and again in both layouts only if that
-    /// reaches it.
+    /// Well under the stream's [`lanes_min`]: coded in one lane first, and again in both layouts
+    /// only if that reaches it.
     One,
-    /// Near [`LANES_MIN`], or unknown: coded in both layouts at once.
+    /// Near it, or unknown: coded in both layouts at once.
     Both,
-    /// Well over: coded in three lanes only, kept when they come to at least [`THREE_ALONE`]
+    /// Well over: coded in three lanes only, kept when they come to at least [`three_alone`]
     /// bytes, and coded again in both layouts otherwise. Above that length the one-lane coding
-    /// cannot be under `LANES_MIN`: it makes the same decisions at the same probabilities, so the
+    /// cannot be under `lanes_min`: it makes the same decisions at the same probabilities, so the
     /// streams differ only by their flushes and lengths (under 25 bytes together) and by the
     /// coder's truncation, which costs under 0.04 bits per bit coded. (Were it ever wrong, the
-    /// payload would still decode the same, being three lanes of `LANES_MIN` bytes or more.)
+    /// payload would still decode the same, being three lanes of `lanes_min` bytes or more.)
     Three,
 }
 
-/// Three lanes of at least this many bytes are kept without the one-lane coding ([`LaneHint`]).
-const THREE_ALONE: usize = LANES_MIN + LANES_MIN / 4;
+/// Three lanes of at least this many bytes are kept without the one-lane coding ([`LaneHint`]):
+/// a quarter more than `lanes_min`, and at least 64 bytes more.
+fn three_alone(lanes_min: usize) -> usize {
+    lanes_min + (lanes_min / 4).max(64)
+}
 
 impl LaneHint {
-    /// The hint for a candidate whose payload was `last` bytes in the previous frame (0: none).
-    pub fn after(last: usize) -> LaneHint {
+    /// The hint for a candidate whose payload was `last` bytes in the previous frame (0: none), in
+    /// a stream whose payloads are three lanes from `lanes_min` bytes.
+    pub fn after(last: usize, lanes_min: usize) -> LaneHint {
         if last == 0 {
             LaneHint::Both
-        } else if last * 4 < LANES_MIN * 3 {
+        } else if last * 4 < lanes_min * 3 {
             LaneHint::One
-        } else if last * 2 >= LANES_MIN * 3 {
+        } else if last * 2 >= lanes_min * 3 {
             LaneHint::Three
         } else {
             LaneHint::Both
@@ -499,7 +538,7 @@ impl LaneHint {
     }
 }
 
-/// Encoder: one predictive frame; returns its payload (in three lanes or one, by [`LANES_MIN`]) and
+/// Encoder: one predictive frame; returns its payload (in three lanes or one, by [`lanes_min`]) and
 /// the reconstruction, the same whatever `hint` says.
 #[allow(clippy::too_many_arguments)]
 pub fn encode_predict(
@@ -513,13 +552,14 @@ pub fn encode_predict(
     hint: LaneHint,
 ) -> (Vec<u8>, Vec<[i32; 3]>) {
     let start = (hint != LaneHint::Both).then(|| models.clone());
+    let lanes_min = lanes_min(prev.len());
     match hint {
         LaneHint::One => {
             let mut one = One(RangeEncoder::new());
             let rec = code_predict(&mut one, prev, prev2, adj, step, Some(enc), true, models, scratch)
                 .expect("encoder input in range");
             let one = one.0.finish();
-            if one.len() < LANES_MIN {
+            if one.len() < lanes_min {
                 return (one, rec);
             }
         }
@@ -528,7 +568,7 @@ pub fn encode_predict(
             let rec = code_predict(&mut lanes, prev, prev2, adj, step, Some(enc), true, models, scratch)
                 .expect("encoder input in range");
             let joined = join_lanes(lanes.map(RangeEncoder::finish));
-            if joined.len() >= THREE_ALONE {
+            if joined.len() >= three_alone(lanes_min) {
                 return (joined, rec);
             }
         }
@@ -540,20 +580,20 @@ pub fn encode_predict(
     let mut both = Both { lanes: std::array::from_fn(|_| RangeEncoder::new()), one: RangeEncoder::new() };
     let rec = code_predict(&mut both, prev, prev2, adj, step, Some(enc), true, models, scratch)
         .expect("encoder input in range");
-    let payload = layout(both.one.finish(), both.lanes.map(RangeEncoder::finish));
+    let payload = layout(both.one.finish(), both.lanes.map(RangeEncoder::finish), lanes_min);
     (payload, rec)
 }
 
-/// The payload of a frame coded both ways: one lane when that is under [`LANES_MIN`] bytes, else
-/// three, at least [`LANES_MIN`] bytes long (zeros appended to the last lane decode the same), so
+/// The payload of a frame coded both ways: one lane when that is under `lanes_min` bytes, else
+/// three, at least `lanes_min` bytes long (zeros appended to the last lane decode the same), so
 /// that its length tells the decoder which.
-fn layout(one: Vec<u8>, lanes: [Vec<u8>; 3]) -> Vec<u8> {
-    if one.len() < LANES_MIN {
+fn layout(one: Vec<u8>, lanes: [Vec<u8>; 3], lanes_min: usize) -> Vec<u8> {
+    if one.len() < lanes_min {
         return one;
     }
     let mut l = join_lanes(lanes);
-    if l.len() < LANES_MIN {
-        l.resize(LANES_MIN, 0);
+    if l.len() < lanes_min {
+        l.resize(lanes_min, 0);
     }
     l
 }
@@ -788,8 +828,13 @@ impl<'a, 'e> Frame<'a, 'e> {
             let mut q = [0i32; 3];
             let mut d = [0i32; 4];
             let mut rabs = 0u64;
+            let res = if L::GROUPED { lanes.residuals(&mut self.resid[ctx], want, sign) } else { [0; 3] };
             for a in 0..3 {
-                let r = self.resid[ctx][a].code_in(&mut LaneIo { lanes: &mut *lanes, lane: a }, want[a], sign[a]);
+                let r = if L::GROUPED {
+                    res[a]
+                } else {
+                    self.resid[ctx][a].code_in(&mut LaneIo { lanes: &mut *lanes, lane: a }, want[a], sign[a])
+                };
                 if SIGNS {
                     last[a] = r;
                 }
@@ -842,7 +887,8 @@ mod tests {
     /// The encoder's shortcuts decide its work, never its output: a frame coded in one lane or in
     /// three lanes first ([`LaneHint`]) and a field coded from given node vectors give the same
     /// payload, reconstruction and models as the plain path, for frames under and over
-    /// [`LANES_MIN`], with and without sign contexts; and the decoder reconstructs the same.
+    /// the mesh's [`lanes_min`], with and without sign contexts; and the decoder reconstructs the
+    /// same.
     #[test]
     fn encoder_shortcuts_do_not_change_the_payload() {
         let (rings, segments) = crate::synthetic::tube_shape(1500);
@@ -898,7 +944,7 @@ mod tests {
                     let mut scratch = PredictScratch::default();
                     let dec = decode_predict::<true>(
                         &plain.0,
-                        true,
+                        Some(lanes_min(n)),
                         true,
                         &prev,
                         Some(&prev2),
@@ -914,16 +960,17 @@ mod tests {
             }
         }
         // One lane, and three lanes long enough to be kept alone, were both covered.
-        assert!(sizes.iter().any(|&l| l < LANES_MIN) && sizes.iter().any(|&l| l >= THREE_ALONE), "sizes {sizes:?}");
+        let lm = lanes_min(n);
+        assert!(sizes.iter().any(|&l| l < lm) && sizes.iter().any(|&l| l >= three_alone(lm)), "sizes {sizes:?}");
     }
 
     #[test]
     fn lanes_layout_by_length() {
         let lanes = || [vec![1u8; 300], vec![2u8; 200], vec![3u8; 100]];
         // Under LANES_MIN in one lane: kept as it is.
-        assert_eq!(layout(vec![7; LANES_MIN - 1], lanes()), vec![7; LANES_MIN - 1]);
+        assert_eq!(layout(vec![7; LANES_MIN - 1], lanes(), LANES_MIN), vec![7; LANES_MIN - 1]);
         // Otherwise three lanes, padded to LANES_MIN; they split back, the padding in lane 2.
-        let p = layout(vec![7; LANES_MIN], lanes());
+        let p = layout(vec![7; LANES_MIN], lanes(), LANES_MIN);
         assert_eq!(p.len(), LANES_MIN);
         let [a, b, c] = split_lanes(&p).unwrap();
         assert_eq!((a, b), (&[1u8; 300][..], &[2u8; 200][..]));
@@ -931,7 +978,7 @@ mod tests {
         assert!(c[100..].iter().all(|&x| x == 0));
         // Long lanes: two-byte lengths, no padding.
         let big = [vec![4u8; 5000], vec![5u8; 130], vec![]];
-        let p = layout(vec![0; 6000], big.clone());
+        let p = layout(vec![0; 6000], big.clone(), LANES_MIN);
         assert_eq!(p.len(), 2 + 2 + 5130);
         assert_eq!(split_lanes(&p).unwrap(), [&big[0][..], &big[1][..], &big[2][..]]);
     }

@@ -184,6 +184,17 @@ const FORMAT6: [(&str, u64); 5] = [
     ("fox-walk-0.1-v6.hym", 0xabda_d9ab_5104_30ae),
 ];
 
+/// The same for version 7, written by the last version-7 build (d9318c4) from the same animations
+/// with the same options. fox-walk's predictive frames are 189 to 275 bytes: one lane in version 7,
+/// three lanes in version 8 (from 145 bytes for 290 vertices).
+const FORMAT7: [(&str, u64); 5] = [
+    ("lanes-v7.hym", 0x28e0_3c34_3d4f_5fc1),
+    ("bend-v7.hym", 0x0805_debe_2ffa_cef0),
+    ("octree-v7.hym", 0xf3d9_e79c_3e0e_2268),
+    ("delta-v7.hym", 0x464e_d91f_d55d_0694),
+    ("fox-walk-0.1-v7.hym", 0xabda_d9ab_5104_30ae),
+];
+
 fn fixture(name: &str) -> Vec<u8> {
     let p = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
     std::fs::read(&p).unwrap_or_else(|e| panic!("{p}: {e}"))
@@ -191,7 +202,8 @@ fn fixture(name: &str) -> Vec<u8> {
 
 #[test]
 fn format_versions_read_and_refused() {
-    for (version, (name, want)) in FORMAT5.into_iter().map(|f| (5, f)).chain(FORMAT6.into_iter().map(|f| (6, f))) {
+    let fixtures = FORMAT5.into_iter().map(|f| (5, f)).chain(FORMAT6.into_iter().map(|f| (6, f)));
+    for (version, (name, want)) in fixtures.chain(FORMAT7.into_iter().map(|f| (7, f))) {
         let bytes = fixture(name);
         let mut dec = Decoder::new(bytes.clone()).unwrap();
         assert_eq!(dec.header().version, version, "{name}");
@@ -210,21 +222,31 @@ fn format_versions_read_and_refused() {
             }
         }
     }
-    // This build writes version 7, whose predictive frames have one more header bit: read as
-    // version 6 (or, with its other range coder, 5), the same bytes are other decisions.
-    let (anim, bytes) = sample(0);
+    // This build writes version 8, whose predictive frames are in three lanes from half a byte a
+    // vertex (at least 128 bytes; 1,024 before for every mesh): fox-walk's (290 vertices), encoded
+    // again, are. Read as version 7 (one lane under 1,024 bytes), or as 6 or 5 (no sign-context
+    // bit; 5 also another range coder), the same bytes are other decisions.
+    let mut src = Decoder::new(fixture("fox-walk-0.1-v7.hym")).unwrap();
+    let anim = hymesh::Animation::new(src.triangles().to_vec(), src.decode_all().unwrap().frames).unwrap();
+    let mut o = EncodeOptions::new(Threshold::Percent(0.1));
+    o.device = Device::Cpu;
+    let bytes = Encoder::new(o).encode(&anim).unwrap().bytes;
     let mut dec = Decoder::new(bytes.clone()).unwrap();
-    assert_eq!(dec.header().version, 7);
-    assert!(dec.frames().iter().any(|e| e.kind == FrameKind::Predict));
+    assert_eq!(dec.header().version, 8);
+    let lanes_min = hymesh::internals::lanes_min(290);
+    assert_eq!(lanes_min, 145);
+    let predict: Vec<usize> =
+        dec.frames().iter().filter(|e| e.kind == FrameKind::Predict).map(|e| e.len as usize).collect();
+    assert!(predict.len() > 10 && predict.iter().all(|&l| (lanes_min..1024).contains(&l)), "{predict:?}");
     let out = dec.decode_all().unwrap();
     assert!(common::max_error(&anim, &out.frames).0 <= dec.header().max_error);
-    for old in [5u16, 6] {
+    for old in [5u16, 6, 7] {
         let as_old = Decoder::new(with_version(&bytes, old)).and_then(|mut d| d.decode_all());
         assert!(as_old.map_or(true, |a| a.frames != out.frames), "read as version {old}");
     }
-    for v in [1u16, 2, 8, 0xFFFF] {
+    for v in [1u16, 2, 9, 0xFFFF] {
         let e = Decoder::new(with_version(&bytes, v)).err().unwrap().to_string();
-        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 7"), "{e}");
+        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 8"), "{e}");
     }
 }
 
