@@ -280,7 +280,10 @@ pub const DECODE_RUNS: usize = 5;
 /// ... and of as many more as fill this many seconds (at most `DECODE_MAX_RUNS`), so that a burst of
 /// other work on a shared machine cannot cover every run of a short decode.
 pub const DECODE_MIN_S: f64 = 0.3;
-pub const DECODE_MAX_RUNS: usize = 500;
+/// Enough for the shortest decode here to fill `DECODE_MIN_S` (fox-walk's take 0.1–0.4 ms: at 500
+/// runs, hymesh's were timed over as little as 0.15 s, and windows that short read up to a fifth
+/// slow in some runs on a shared 2-core machine).
+pub const DECODE_MAX_RUNS: usize = 5000;
 
 /// Runs `f` at least `runs` times and until `DECODE_MIN_S` seconds have been timed (at most
 /// `DECODE_MAX_RUNS` times); returns its last result and the shortest time.
