@@ -965,6 +965,17 @@ mod tests {
     }
 
     #[test]
+    fn lanes_from_half_a_byte_a_vertex_within_bounds() {
+        for (v, want) in [(0, 128), (255, 128), (256, 128), (257, 129), (290, 145), (2047, 1024), (1 << 20, 1024)] {
+            assert_eq!(lanes_min(v), want, "{v} vertices");
+        }
+        // Three lanes kept alone leave the one-lane coding at least 64 bytes of margin.
+        for v in [0, 290, 1000, 2048, 5000] {
+            assert!(three_alone(lanes_min(v)) >= lanes_min(v) + 64);
+        }
+    }
+
+    #[test]
     fn lanes_layout_by_length() {
         let lanes = || [vec![1u8; 300], vec![2u8; 200], vec![3u8; 100]];
         // Under LANES_MIN in one lane: kept as it is.
