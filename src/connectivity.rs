@@ -475,72 +475,96 @@ impl Walk {
     }
 }
 
-/// Moves `v` to the front of the first `len` entries of `list`, or puts it there (the others move
-/// down one, the last one out when the list is full). In SSE2 vectors on x86-64: the list is eight
-/// vectors, found and shifted with no branch (a scan that stops where it finds `v` mispredicts
-/// its exit, and the shift was a call to `memmove`); [`move_to_front_portable`] elsewhere.
-#[inline(always)]
-fn move_to_front(list: &mut [u32; VERTS], len: &mut usize, v: u32) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[cfg(test)]
-        if crate::kernels::portable() {
-            return move_to_front_portable(list, len, v);
-        }
-        move_to_front_sse2(list, len, v)
+/// The [`VERTS`] most recently used vertices, newest first, kept as a log of uses: using a vertex
+/// appends it to the log and stamps it with its place there, so an entry is live when it is its
+/// vertex's latest use, and the list is the live entries from the newest back. A use costs a store
+/// and a push (a list moved to the front at each use cost about a tenth of the triangle decoding);
+/// reading entry `i`, only for the vertices coded as recently used, walks back over the log, which
+/// is compacted to its newest live entries whenever it reaches [`Recent::CAP`].
+struct Recent {
+    log: Vec<u32>,
+    /// Per vertex: one more than the place of its latest use in `log` (0: never used). A vertex
+    /// whose entry a compaction dropped keeps its stamp, which then names an entry of another
+    /// vertex or none: valid only where that entry is the vertex's.
+    stamp: Vec<u32>,
+    /// Vertices used so far, counted until a compaction drops one (from then on the list is full,
+    /// and its length is [`VERTS`] however it counts).
+    distinct: usize,
+}
+
+impl Recent {
+    /// Log entries at which the log is compacted: bounds the walk of [`Recent::get`].
+    const CAP: usize = 256;
+
+    fn new(vertex_count: usize) -> Recent {
+        Recent { log: Vec::with_capacity(Self::CAP), stamp: vec![0; vertex_count], distinct: 0 }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    move_to_front_portable(list, len, v)
-}
 
-/// [`move_to_front`] one entry at a time.
-#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
-fn move_to_front_portable(list: &mut [u32; VERTS], len: &mut usize, v: u32) {
-    let pos = (0..*len).find(|&i| list[i] == v).unwrap_or_else(|| {
-        *len = (*len + 1).min(VERTS);
-        *len - 1
-    });
-    list.copy_within(0..pos, 1);
-    list[0] = v;
-}
+    fn len(&self) -> usize {
+        self.distinct.min(VERTS)
+    }
 
-/// [`move_to_front`] in SSE2 (part of every x86-64 CPU).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn move_to_front_sse2(list: &mut [u32; VERTS], len: &mut usize, v: u32) {
-    use std::arch::x86_64::*;
-    const CHUNKS: usize = VERTS / 4;
-    // SAFETY: SSE2 is in every x86-64 CPU; the loads and stores are the list's own 128 bytes.
-    unsafe {
-        let p = list.as_mut_ptr() as *mut __m128i;
-        let x: [__m128i; CHUNKS] = std::array::from_fn(|j| _mm_loadu_si128(p.add(j)));
-        let want = _mm_set1_epi32(v as i32);
-        let eq: [__m128i; CHUNKS] = std::array::from_fn(|j| _mm_cmpeq_epi32(x[j], want));
-        // One bit per entry: the 32-bit masks packed to bytes, four vectors to sixteen bits.
-        let half = |e: &[__m128i]| {
-            let a = _mm_packs_epi32(e[0], e[1]);
-            let b = _mm_packs_epi32(e[2], e[3]);
-            _mm_movemask_epi8(_mm_packs_epi16(a, b)) as u32
-        };
-        let live = (1u64 << *len) - 1;
-        let hits = (half(&eq[..4]) as u64 | (half(&eq[4..]) as u64) << 16) & live;
-        let pos = if hits != 0 {
-            hits.trailing_zeros() as usize
-        } else {
-            *len = (*len + 1).min(VERTS);
-            *len - 1
-        };
-        // Entry i takes entry i - 1 for i <= pos (entry 0 takes v), and stays otherwise.
-        let limit = _mm_set1_epi32(pos as i32 + 1);
-        let mut carry = _mm_cvtsi32_si128(v as i32);
-        let mut idx = _mm_setr_epi32(0, 1, 2, 3);
-        for (j, &xj) in x.iter().enumerate() {
-            let shifted = _mm_or_si128(_mm_slli_si128::<4>(xj), carry);
-            carry = _mm_srli_si128::<12>(xj);
-            let take = _mm_cmplt_epi32(idx, limit);
-            let out = _mm_or_si128(_mm_and_si128(take, shifted), _mm_andnot_si128(take, xj));
-            _mm_storeu_si128(p.add(j), out);
-            idx = _mm_add_epi32(idx, _mm_set1_epi32(4));
+    /// Marks `v` (below the vertex count) used: it becomes entry 0.
+    #[inline(always)]
+    fn touch(&mut self, v: u32) {
+        if self.log.len() == Self::CAP {
+            self.compact();
+        }
+        let s = &mut self.stamp[v as usize];
+        self.distinct += (*s == 0) as usize;
+        self.log.push(v);
+        *s = self.log.len() as u32;
+    }
+
+    /// Whether log entry `j` is its vertex's latest use.
+    #[inline(always)]
+    fn live(&self, j: usize) -> bool {
+        self.stamp[self.log[j] as usize] as usize == j + 1
+    }
+
+    /// Entry `i` (below [`Recent::len`]).
+    fn get(&self, i: usize) -> u32 {
+        let mut left = i;
+        for j in (0..self.log.len()).rev() {
+            if self.live(j) {
+                if left == 0 {
+                    return self.log[j];
+                }
+                left -= 1;
+            }
+        }
+        unreachable!("entry {i} beyond the {} recently used vertices", self.len())
+    }
+
+    /// Encoder: the entry holding `v`, if any.
+    fn position(&self, v: u32) -> Option<usize> {
+        let s = self.stamp[v as usize] as usize;
+        if s == 0 || self.log.get(s - 1) != Some(&v) {
+            return None;
+        }
+        let newer = (s..self.log.len()).filter(|&j| self.live(j)).count();
+        (newer < VERTS).then_some(newer)
+    }
+
+    /// Keeps the newest [`VERTS`] live entries, in order (the older ones leave the list).
+    #[cold]
+    #[inline(never)]
+    fn compact(&mut self) {
+        let mut keep = [0u32; VERTS];
+        let mut k = VERTS;
+        for j in (0..self.log.len()).rev() {
+            if self.live(j) {
+                k -= 1;
+                keep[k] = self.log[j];
+                if k == 0 {
+                    break;
+                }
+            }
+        }
+        self.log.clear();
+        for &v in &keep[k..] {
+            self.log.push(v);
+            self.stamp[v as usize] = self.log.len() as u32;
         }
     }
 }
@@ -552,8 +576,7 @@ struct State {
     /// The slot just past which the cursor sits (the last edge named from far away).
     cursor: Option<usize>,
     /// Most recently used first.
-    verts: [u32; VERTS],
-    vert_len: usize,
+    recent: Recent,
     next: u64,
     last: i64,
     last_hit: bool,
@@ -565,7 +588,7 @@ impl State {
     /// Marks `v` used: it becomes the most recent entry of the vertex list.
     fn touch(&mut self, v: u32) {
         self.next = self.next.max(v as u64 + 1);
-        move_to_front(&mut self.verts, &mut self.vert_len, v);
+        self.recent.touch(v);
     }
 
     /// Codes one vertex of kind `kind` (`want` for the encoder): fresh, one of `near`, recently
@@ -592,14 +615,14 @@ impl State {
         } else if let Some(i) = self.near_vertex(io, want, near)? {
             near[i] as i64
         } else {
-            let pos = want.and_then(|w| (0..self.vert_len).find(|&i| self.verts[i] == w));
+            let pos = want.and_then(|w| self.recent.position(w));
             let cached = io.bit(&mut self.m.cached[kind], pos.is_some());
             if cached {
                 let i = self.m.cache_index.code(io, pos.unwrap_or(0) as u32) as usize;
-                if i >= self.vert_len {
-                    return Err(format!("vertex list index {i} beyond its {} entries", self.vert_len));
+                if i >= self.recent.len() {
+                    return Err(format!("vertex list index {i} beyond its {} entries", self.recent.len()));
                 }
-                self.verts[i] as i64
+                self.recent.get(i) as i64
             } else if let Some(r) = reference {
                 let model = &mut self.m.rel[kind - 1];
                 r as i64 - model.code(io, want.map_or(0, |w| (r as i64 - w as i64) as i32)) as i64
@@ -681,8 +704,7 @@ pub fn code_triangles<B: BitIo>(
         m: Models::default(),
         open: Open::new(vertex_count),
         cursor: None,
-        verts: [0; VERTS],
-        vert_len: 0,
+        recent: Recent::new(vertex_count),
         next: 0,
         last: 0,
         last_hit: false,
@@ -692,6 +714,8 @@ pub fn code_triangles<B: BitIo>(
     let mut out = Vec::with_capacity(count.min(1 << 20));
     for t in 0..count {
         let want = tris.map(|ts| ts[t]);
+        // Every vertex used so far is below it.
+        let unused = st.next;
         // The cursor's rank: the encoder needs it to choose, the decoder only when an edge is named
         // from the cursor (a Fenwick query saved on every other triangle).
         let rank_of = |st: &State, c: usize| st.open.ranks.rank(c) as i64;
@@ -779,12 +803,14 @@ pub fn code_triangles<B: BitIo>(
             tri
         };
         st.last_hit = is_hit;
-        // Each edge closes the open edge it matches (the named one first), or opens its twin.
+        // Each edge closes the open edge it matches (the named one first), or opens its twin. An
+        // edge at a vertex not used before this triangle (`unused` on) matches none.
         let mut closed = [false; 3];
         for (r, c) in closed.iter_mut().enumerate() {
             let e = [tri[r], tri[(r + 1) % 3]];
             let slot = match hit_slot {
                 Some(s) if st.open.edge[s] == e && st.open.ranks.is_live(s) => Some(s),
+                _ if e[0].max(e[1]) as u64 >= unused => None,
                 _ => st.open.find(e),
             };
             if let Some(s) = slot {
@@ -857,26 +883,28 @@ mod tests {
     }
 
     #[test]
-    fn move_to_front_matches_a_plain_list() {
-        // The vectorised list against a `Vec` kept by definition, on small and large vertex ranges
-        // (mostly hits, mostly misses), with the unused entries holding stale values and 0.
-        for (range, portable) in [3u64, 20, 40, 1000].into_iter().flat_map(|r| [(r, false), (r, true)]) {
-            crate::kernels::set_portable(portable);
+    fn recent_vertices_match_a_plain_list() {
+        // The log against a `Vec` kept by definition (moved to the front at each use), on small and
+        // large vertex ranges (mostly hits, mostly misses), across many compactions.
+        for range in [3u64, 20, 33, 40, 1000] {
             let mut rnd = crate::test_rng::lcg(range);
-            let (mut list, mut len) = ([0u32; VERTS], 0usize);
+            let mut recent = Recent::new(range as usize);
             let mut plain: Vec<u32> = Vec::new();
             for _ in 0..5000 {
                 let v = rnd(range) as u32;
-                move_to_front(&mut list, &mut len, v);
+                recent.touch(v);
                 if let Some(i) = plain.iter().position(|&x| x == v) {
                     plain.remove(i);
                 }
                 plain.insert(0, v);
                 plain.truncate(VERTS);
-                assert_eq!(&list[..len], &plain[..], "portable: {portable}");
+                assert_eq!(recent.len(), plain.len());
+                assert_eq!((0..recent.len()).map(|i| recent.get(i)).collect::<Vec<_>>(), plain);
+                for w in 0..range.min(64) as u32 {
+                    assert_eq!(recent.position(w), plain.iter().position(|&x| x == w), "vertex {w}");
+                }
             }
         }
-        crate::kernels::set_portable(false);
     }
 
     #[test]
