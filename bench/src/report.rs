@@ -277,7 +277,9 @@ pub fn markdown(res: &Results) -> String {
            playback) and the grid peers, taken twice (right after the encode, and again once every threshold of \
            the sequence is done, so that a burst of other work on a shared machine rarely covers both), one run for Draco (DracoPy's encode / decode calls from Python). Decode throughput is also given \
            against the memory-bandwidth bound of writing 12 bytes per vertex: this run measured memcpy at {:.2} GB/s \
-           (best of 8 copies of 256 MiB), a bound of {} M vertex-frames/s.\n",
+           (best of 8 copies of 256 MiB), a bound of {} M vertex-frames/s. Everything is built by `cargo build \
+           --release` with the workspace's settings: hymesh in one codegen unit, every function 64-byte aligned \
+           (`.cargo/config.toml`; an environment `RUSTFLAGS` would replace that).\n",
         crate::DECODE_RUNS,
         crate::DECODE_MIN_S,
         crate::DECODE_MAX_RUNS,
