@@ -284,6 +284,11 @@ pub const DECODE_MIN_S: f64 = 0.3;
 /// runs, hymesh's were timed over as little as 0.15 s, and windows that short read up to a fifth
 /// slow in some runs on a shared 2-core machine).
 pub const DECODE_MAX_RUNS: usize = 5000;
+/// Passes of timing every decode of a sequence again, after all its thresholds (each decode is
+/// timed `1 + RETIME_PASSES` times in all, windows minutes apart; the best is kept). Fox-walk's
+/// 0.3 ms decodes read 15-17 M vertex-frames/s in both of two full runs with one pass, where
+/// `decode_speed --runs 3000` read 18.3-19.1 on the same bytes minutes later.
+pub const RETIME_PASSES: usize = 3;
 
 /// Runs `f` at least `runs` times and until `DECODE_MIN_S` seconds have been timed (at most
 /// `DECODE_MAX_RUNS` times); returns its last result and the shortest time.
@@ -599,22 +604,23 @@ fn real_main() -> Result<(), String> {
             }
         }
         let _ = std::fs::remove_file(&raw);
-        // Every decode of the sequence timed again, minutes after the first time: a burst of other
-        // work on a shared machine rarely covers both.
-        eprintln!("hymesh-bench: {name}: timing the decodes again");
+        // Every decode of the sequence timed again in `RETIME_PASSES` passes over them all, the
+        // first minutes after the first time: a burst of other work on a shared machine (which can
+        // cover a whole window of a short decode) rarely covers them all.
+        eprintln!("hymesh-bench: {name}: timing the decodes again ({RETIME_PASSES} passes)");
         let vf = (v * fc) as f64;
-        for (i, what) in retime {
-            let row = &mut rows[i];
+        for (i, what) in (0..RETIME_PASSES).flat_map(|_| retime.iter()) {
+            let row = &mut rows[*i];
             match what {
                 Retime::Hymesh(bytes) => {
-                    let (_, whole, frames) = time_hymesh_decode(&bytes)?;
+                    let (_, whole, frames) = time_hymesh_decode(bytes)?;
                     let frames = row.decode_frames_s.map_or(frames, |f| f.min(frames));
                     row.decode_frames_s = Some(frames);
                     row.decode_frames_vfps = Some(vf / frames);
                     row.decode_s = row.decode_s.min(whole);
                 }
                 Retime::Grid(codec, bytes) => {
-                    let (_, s) = best_of(DECODE_RUNS, || grid_decode(codec, &bytes))?;
+                    let (_, s) = best_of(DECODE_RUNS, || grid_decode(*codec, bytes))?;
                     row.decode_s = row.decode_s.min(s);
                 }
             }

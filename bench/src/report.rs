@@ -274,8 +274,9 @@ pub fn markdown(res: &Results) -> String {
            uses all cores, the grid peers and Draco one core. Decoding is on one core for every system, the best \
            of at least {} timed runs (and of as many more as fill {} s, at most {}) for hymesh (opening the stream, triangle list included, and every frame; the speed of \
            the frames alone, once the stream is open, is given beside it in the summary above: the rate of \
-           playback) and the grid peers, taken twice (right after the encode, and again once every threshold of \
-           the sequence is done, so that a burst of other work on a shared machine rarely covers both), one run for Draco (DracoPy's encode / decode calls from Python). Decode throughput is also given \
+           playback) and the grid peers, taken {} times (right after the encode, and in {} more passes over the \
+           sequence's decodes once every threshold of it is done, so that a burst of other work on a shared \
+           machine rarely covers them all), one run for Draco (DracoPy's encode / decode calls from Python). Decode throughput is also given \
            against the memory-bandwidth bound of writing 12 bytes per vertex: this run measured memcpy at {:.2} GB/s \
            (best of 8 copies of 256 MiB), a bound of {} M vertex-frames/s. Everything is built by `cargo build \
            --release` with the workspace's settings: hymesh in one codegen unit, every function 64-byte aligned \
@@ -283,6 +284,8 @@ pub fn markdown(res: &Results) -> String {
         crate::DECODE_RUNS,
         crate::DECODE_MIN_S,
         crate::DECODE_MAX_RUNS,
+        1 + crate::RETIME_PASSES,
+        crate::RETIME_PASSES,
         m.memcpy_bytes_per_s / 1e9,
         mvfs(bound)
     );
