@@ -478,9 +478,10 @@ impl Walk {
 /// The [`VERTS`] most recently used vertices, newest first, kept as a log of uses: using a vertex
 /// appends it to the log and stamps it with its place there, so an entry is live when it is its
 /// vertex's latest use, and the list is the live entries from the newest back. A use costs a store
-/// and a push (a list moved to the front at each use cost about a tenth of the triangle decoding);
-/// reading entry `i`, only for the vertices coded as recently used, walks back over the log, which
-/// is compacted to its newest live entries whenever it reaches [`Recent::CAP`].
+/// and a push, where moving the list to the front cost eight vector compares and eight masked
+/// shifts, three times a triangle; reading entry `i`, only for the vertices coded as recently used,
+/// walks back over the log, which is compacted to its newest live entries whenever it reaches
+/// [`Recent::CAP`].
 struct Recent {
     log: Vec<u32>,
     /// Per vertex: one more than the place of its latest use in `log` (0: never used). A vertex

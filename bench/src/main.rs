@@ -285,9 +285,10 @@ pub const DECODE_MIN_S: f64 = 0.3;
 /// slow in some runs on a shared 2-core machine).
 pub const DECODE_MAX_RUNS: usize = 5000;
 /// Passes of timing every decode of a sequence again, after all its thresholds (each decode is
-/// timed `1 + RETIME_PASSES` times in all, windows minutes apart; the best is kept). Fox-walk's
-/// 0.3 ms decodes read 15-17 M vertex-frames/s in both of two full runs with one pass, where
-/// `decode_speed --runs 3000` read 18.3-19.1 on the same bytes minutes later.
+/// timed `1 + RETIME_PASSES` times in all, windows minutes apart; the best is kept), against bursts
+/// of other work on a shared machine. (It does not explain everything: fox-walk 0.05 %'s 0.3 ms
+/// decode read 15-17 M vertex-frames/s in three full runs, with one pass and with three, where
+/// `decode_speed --runs 3000` read 18.3-19.1 on the same bytes minutes later.)
 pub const RETIME_PASSES: usize = 3;
 
 /// Runs `f` at least `runs` times and until `DECODE_MIN_S` seconds have been timed (at most
