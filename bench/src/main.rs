@@ -58,6 +58,11 @@ struct Cli {
     /// The command to name in the report (run.sh passes itself).
     #[arg(long)]
     command_line: Option<String>,
+    /// Internal: time the decodes listed in this file (lines `hymesh|zstd|meshopt PATH`) and print
+    /// the best whole and frames-alone seconds of each; the bench runs itself so for every
+    /// `RETIME_PASSES` pass, to time each pass in a fresh process.
+    #[arg(long, hide = true)]
+    time_decodes: Option<PathBuf>,
 }
 
 /// One measured system at one threshold on one sequence.
@@ -284,12 +289,14 @@ pub const DECODE_MIN_S: f64 = 0.3;
 /// runs, hymesh's were timed over as little as 0.15 s, and windows that short read up to a fifth
 /// slow in some runs on a shared 2-core machine).
 pub const DECODE_MAX_RUNS: usize = 5000;
-/// Passes of timing every decode of a sequence again, after all its thresholds (each decode is
-/// timed `1 + RETIME_PASSES` times in all, windows minutes apart; the best is kept), against bursts
-/// of other work on a shared machine. (It does not explain everything: fox-walk 0.05 %'s 0.3 ms
-/// decode read 15-17 M vertex-frames/s in three full runs, with one pass and with three, where
-/// `decode_speed --runs 3000` read 18.3-19.1 on the same bytes minutes later.)
-pub const RETIME_PASSES: usize = 3;
+/// Passes of timing every decode of a sequence again, after all its thresholds, each pass in a
+/// fresh process (each decode is timed `1 + RETIME_PASSES` times in all, windows apart; the best
+/// is kept), against bursts of other work on a shared machine and against one process's draw of
+/// addresses. Both move a short decode's best time: fox-walk 0.05 % (0.3 ms) read 18.2 to 19.1 M
+/// vertex-frames/s in ten fresh processes of `decode_speed --runs 1500`, and 18.8 to 18.9 in ten
+/// with address-space randomisation off (`setarch -R`), run in turns with them; two runs of this
+/// bench on cesium-man and fox-walk alone, minutes apart, read it at 16.6 and 18.9.
+pub const RETIME_PASSES: usize = 5;
 
 /// Runs `f` at least `runs` times and until `DECODE_MIN_S` seconds have been timed (at most
 /// `DECODE_MAX_RUNS` times); returns its last result and the shortest time.
@@ -501,8 +508,84 @@ fn main() {
     }
 }
 
+/// `--time-decodes LIST`: times each listed stream's decode as [`time_hymesh_decode`] and
+/// [`best_of`] do, and prints `WHOLE_S FRAMES_S` a line (`-` for frames where there is none).
+fn time_decodes_child(list: &Path) -> Result<(), String> {
+    let text = std::fs::read_to_string(list).map_err(|e| format!("{}: {e}", list.display()))?;
+    for line in text.lines() {
+        let (kind, path) = line.split_once(' ').ok_or_else(|| format!("bad line {line:?}"))?;
+        let bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
+        let out = match kind {
+            "hymesh" => {
+                let (_, whole, frames) = time_hymesh_decode(&bytes)?;
+                format!("{whole:e} {frames:e}")
+            }
+            _ => {
+                let codec = match kind {
+                    "zstd" => GridCodec::Zstd,
+                    "meshopt" => GridCodec::Meshopt,
+                    _ => return Err(format!("unknown decoder {kind:?}")),
+                };
+                let (_, s) = best_of(DECODE_RUNS, || grid_decode(codec, &bytes))?;
+                format!("{s:e} -")
+            }
+        };
+        println!("{out}");
+    }
+    Ok(())
+}
+
+/// One pass of timing `retime`'s decodes again in a fresh process (this binary, with
+/// `--time-decodes`): each one's best whole time and, for hymesh, frames-alone time.
+fn retime_in_child(work: &Path, retime: &[(usize, Retime)]) -> Result<Vec<(f64, Option<f64>)>, String> {
+    let mut list = String::new();
+    let mut files = Vec::new();
+    for (k, (_, what)) in retime.iter().enumerate() {
+        let (kind, bytes) = match what {
+            Retime::Hymesh(b) => ("hymesh", b),
+            Retime::Grid(GridCodec::Zstd, b) => ("zstd", b),
+            Retime::Grid(GridCodec::Meshopt, b) => ("meshopt", b),
+        };
+        let path = work.join(format!("retime-{k}.bin"));
+        std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        list.push_str(&format!("{kind} {}\n", path.display()));
+        files.push(path);
+    }
+    let list_path = work.join("retime.txt");
+    std::fs::write(&list_path, &list).map_err(|e| format!("{}: {e}", list_path.display()))?;
+    let exe = std::env::current_exe().map_err(|e| format!("this program's path: {e}"))?;
+    let out = std::process::Command::new(&exe)
+        .arg("--time-decodes")
+        .arg(&list_path)
+        .stderr(std::process::Stdio::inherit())
+        .output()
+        .map_err(|e| format!("{}: {e}", exe.display()))?;
+    for f in files.iter().chain([&list_path]) {
+        let _ = std::fs::remove_file(f);
+    }
+    if !out.status.success() {
+        return Err(format!("timing the decodes in a fresh process failed ({})", out.status));
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let times: Vec<(f64, Option<f64>)> = text
+        .lines()
+        .map(|l| {
+            let (w, f) = l.split_once(' ')?;
+            Some((w.parse().ok()?, f.parse().ok()))
+        })
+        .collect::<Option<_>>()
+        .ok_or_else(|| format!("unreadable timings from the fresh process: {text:?}"))?;
+    if times.len() != retime.len() {
+        return Err(format!("{} timings from the fresh process for {} decodes", times.len(), retime.len()));
+    }
+    Ok(times)
+}
+
 fn real_main() -> Result<(), String> {
     let cli = Cli::parse();
+    if let Some(list) = &cli.time_decodes {
+        return time_decodes_child(list);
+    }
     let wall = Instant::now();
     let started = now_utc();
     std::fs::create_dir_all(&cli.work).map_err(|e| format!("{}: {e}", cli.work.display()))?;
@@ -605,27 +688,22 @@ fn real_main() -> Result<(), String> {
             }
         }
         let _ = std::fs::remove_file(&raw);
-        // Every decode of the sequence timed again in `RETIME_PASSES` passes over them all, the
-        // first minutes after the first time: a burst of other work on a shared machine (which can
-        // cover a whole window of a short decode) rarely covers them all.
-        eprintln!("hymesh-bench: {name}: timing the decodes again ({RETIME_PASSES} passes)");
+        // Every decode of the sequence timed again in `RETIME_PASSES` passes over them all, each
+        // in a fresh process: a burst of other work on a shared machine (which can cover a whole
+        // window of a short decode) rarely covers them all, nor does an unlucky process.
+        eprintln!("hymesh-bench: {name}: timing the decodes again ({RETIME_PASSES} passes, each in a fresh process)");
         let vf = (v * fc) as f64;
-        for (i, what) in (0..RETIME_PASSES).flat_map(|_| retime.iter()) {
-            let row = &mut rows[*i];
-            match what {
-                Retime::Hymesh(bytes) => {
-                    let (_, whole, frames) = time_hymesh_decode(bytes)?;
+        for _ in 0..RETIME_PASSES {
+            for ((i, _), (whole, frames)) in retime.iter().zip(retime_in_child(&cli.work, &retime)?) {
+                let row = &mut rows[*i];
+                if let Some(frames) = frames {
                     let frames = row.decode_frames_s.map_or(frames, |f| f.min(frames));
                     row.decode_frames_s = Some(frames);
                     row.decode_frames_vfps = Some(vf / frames);
-                    row.decode_s = row.decode_s.min(whole);
                 }
-                Retime::Grid(codec, bytes) => {
-                    let (_, s) = best_of(DECODE_RUNS, || grid_decode(*codec, bytes))?;
-                    row.decode_s = row.decode_s.min(s);
-                }
+                row.decode_s = row.decode_s.min(whole);
+                row.decode_vfps = vf / row.decode_s;
             }
-            row.decode_vfps = vf / row.decode_s;
         }
     }
     let meta = Meta {
