@@ -15,7 +15,7 @@
 
 use std::collections::HashMap;
 
-use crate::intcoder::{BitTree, IntModel};
+use crate::intcoder::{IntModel, SmallTree};
 use crate::rangecoder::{BitIo, Prob};
 
 /// Entries of the recently-used vertex list. Part of the format.
@@ -58,9 +58,9 @@ struct Models {
     rotation: [Prob; 2],
     fresh: [Prob; 3],
     near: Prob,
-    near_index: BitTree,
+    near_index: SmallTree<3>,
     cached: [Prob; 3],
-    cache_index: BitTree,
+    cache_index: SmallTree<5>,
     /// Explicit first vertices: the difference from the previous one.
     diff: IntModel,
     /// Explicit third and later vertices: the difference from their reference.
@@ -77,9 +77,9 @@ impl Default for Models {
             rotation: [Prob::default(); 2],
             fresh: [Prob::default(); 3],
             near: Prob::default(),
-            near_index: BitTree::new(3),
+            near_index: SmallTree::default(),
             cached: [Prob::default(); 3],
-            cache_index: BitTree::new(5),
+            cache_index: SmallTree::default(),
             diff: IntModel::default(),
             rel: [IntModel::default(), IntModel::default()],
         }

@@ -185,6 +185,35 @@ impl BitTree {
     }
 }
 
+/// [`BitTree`] of a fixed `BITS` (at most [`BitTree::MODELLED`], so every bit modelled), with its
+/// nodes inline and its loop unrolled: the same decisions, so the same stream as
+/// `BitTree::new(BITS)`. For the triangle coder's small indices, coded a few times a triangle.
+#[derive(Clone, Debug)]
+pub struct SmallTree<const BITS: usize> {
+    nodes: [Prob; 32],
+}
+
+impl<const BITS: usize> Default for SmallTree<BITS> {
+    fn default() -> Self {
+        const { assert!(BITS >= 1 && BITS <= 5) };
+        SmallTree { nodes: [Prob::default(); 32] }
+    }
+}
+
+impl<const BITS: usize> SmallTree<BITS> {
+    #[inline(always)]
+    pub fn code<B: BitIo>(&mut self, io: &mut B, value: u32) -> u32 {
+        // Nodes numbered from 1, as BitTree's.
+        let mut node = 1usize;
+        for i in (0..BITS).rev() {
+            let p = &mut self.nodes[node & 31];
+            let b = io.bit(p, (value >> i) & 1 == 1);
+            node = (node << 1) | b as usize;
+        }
+        (node - (1 << BITS)) as u32
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -226,6 +255,29 @@ mod tests {
         let bytes = enc.finish().len() as f64;
         let predicted = predicted as f64 / 256.0 / 8.0;
         assert!((bytes - predicted).abs() < 0.01 * predicted + 8.0, "{bytes} bytes, {predicted} predicted");
+    }
+
+    #[test]
+    fn small_tree_codes_as_bit_tree() {
+        fn check<const B: usize>() {
+            let vals: Vec<u32> = (0..700u32).map(|i| i.wrapping_mul(2654435761) >> (32 - B)).collect();
+            let (mut a, mut b) = (BitTree::new(B as u32), SmallTree::<B>::default());
+            let (mut ea, mut eb) = (RangeEncoder::new(), RangeEncoder::new());
+            for &v in &vals {
+                a.code(&mut ea, v);
+                b.code(&mut eb, v);
+            }
+            let bytes = ea.finish();
+            assert_eq!(bytes, eb.finish(), "{B} bits");
+            let mut t = SmallTree::<B>::default();
+            let mut dec = RangeDecoder::new(&bytes);
+            for &v in &vals {
+                assert_eq!(t.code(&mut dec, 0), v);
+            }
+        }
+        check::<1>();
+        check::<3>();
+        check::<5>();
     }
 
     #[test]
