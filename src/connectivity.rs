@@ -49,7 +49,7 @@ const FIRST: usize = 0;
 const THIRD: usize = 1;
 const LATER: usize = 2;
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 struct Models {
     edge_hit: [Prob; 2],
     from_cursor: [Prob; 2],
@@ -65,25 +65,6 @@ struct Models {
     diff: IntModel,
     /// Explicit third and later vertices: the difference from their reference.
     rel: [IntModel; 2],
-}
-
-impl Default for Models {
-    fn default() -> Self {
-        Models {
-            edge_hit: [Prob::default(); 2],
-            from_cursor: [Prob::default(); 2],
-            newer: IntModel::default(),
-            offset: IntModel::default(),
-            rotation: [Prob::default(); 2],
-            fresh: [Prob::default(); 3],
-            near: Prob::default(),
-            near_index: SmallTree::default(),
-            cached: [Prob::default(); 3],
-            cache_index: SmallTree::default(),
-            diff: IntModel::default(),
-            rel: [IntModel::default(), IntModel::default()],
-        }
-    }
 }
 
 /// A Fenwick tree of counts that grows at the end.
