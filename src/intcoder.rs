@@ -185,9 +185,9 @@ impl BitTree {
     }
 }
 
-/// [`BitTree`] of a fixed `BITS` (at most [`BitTree::MODELLED`], so every bit modelled), with its
-/// nodes inline and its loop unrolled: the same decisions, so the same stream as
-/// `BitTree::new(BITS)`. For the triangle coder's small indices, coded a few times a triangle.
+/// [`BitTree`] of a fixed `BITS` (1 to 5, so every bit modelled), with its nodes inline and its
+/// loop unrolled: the same decisions, so the same stream as `BitTree::new(BITS)`. For the triangle
+/// coder's small indices, coded a few times a triangle.
 #[derive(Clone, Debug)]
 pub struct SmallTree<const BITS: usize> {
     nodes: [Prob; 32],

@@ -535,50 +535,68 @@ fn time_decodes_child(list: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// One pass of timing `retime`'s decodes again in a fresh process (this binary, with
-/// `--time-decodes`): each one's best whole time and, for hymesh, frames-alone time.
-fn retime_in_child(work: &Path, retime: &[(usize, Retime)]) -> Result<Vec<(f64, Option<f64>)>, String> {
-    let mut list = String::new();
-    let mut files = Vec::new();
-    for (k, (_, what)) in retime.iter().enumerate() {
-        let (kind, bytes) = match what {
-            Retime::Hymesh(b) => ("hymesh", b),
-            Retime::Grid(GridCodec::Zstd, b) => ("zstd", b),
-            Retime::Grid(GridCodec::Meshopt, b) => ("meshopt", b),
-        };
-        let path = work.join(format!("retime-{k}.bin"));
-        std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
-        list.push_str(&format!("{kind} {}\n", path.display()));
-        files.push(path);
+/// `retime`'s streams written once to the work folder, with the list that names them, for the
+/// passes of timing them again in fresh processes ([`RetimeFiles::time`]); removed when dropped.
+struct RetimeFiles {
+    files: Vec<PathBuf>,
+    list: PathBuf,
+    count: usize,
+}
+
+impl RetimeFiles {
+    fn write(work: &Path, retime: &[(usize, Retime)]) -> Result<RetimeFiles, String> {
+        let mut out = RetimeFiles { files: Vec::new(), list: work.join("retime.txt"), count: retime.len() };
+        let mut list = String::new();
+        for (k, (_, what)) in retime.iter().enumerate() {
+            let (kind, bytes) = match what {
+                Retime::Hymesh(b) => ("hymesh", b),
+                Retime::Grid(GridCodec::Zstd, b) => ("zstd", b),
+                Retime::Grid(GridCodec::Meshopt, b) => ("meshopt", b),
+            };
+            let path = work.join(format!("retime-{k}.bin"));
+            std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+            list.push_str(&format!("{kind} {}\n", path.display()));
+            out.files.push(path);
+        }
+        std::fs::write(&out.list, &list).map_err(|e| format!("{}: {e}", out.list.display()))?;
+        Ok(out)
     }
-    let list_path = work.join("retime.txt");
-    std::fs::write(&list_path, &list).map_err(|e| format!("{}: {e}", list_path.display()))?;
-    let exe = std::env::current_exe().map_err(|e| format!("this program's path: {e}"))?;
-    let out = std::process::Command::new(&exe)
-        .arg("--time-decodes")
-        .arg(&list_path)
-        .stderr(std::process::Stdio::inherit())
-        .output()
-        .map_err(|e| format!("{}: {e}", exe.display()))?;
-    for f in files.iter().chain([&list_path]) {
-        let _ = std::fs::remove_file(f);
+
+    /// One pass in a fresh process (this binary, with `--time-decodes`): each stream's best whole
+    /// time and, for hymesh, frames-alone time, in the order of `retime`.
+    fn time(&self) -> Result<Vec<(f64, Option<f64>)>, String> {
+        let exe = std::env::current_exe().map_err(|e| format!("this program's path: {e}"))?;
+        let out = std::process::Command::new(&exe)
+            .arg("--time-decodes")
+            .arg(&self.list)
+            .stderr(std::process::Stdio::inherit())
+            .output()
+            .map_err(|e| format!("{}: {e}", exe.display()))?;
+        if !out.status.success() {
+            return Err(format!("timing the decodes in a fresh process failed ({})", out.status));
+        }
+        let text = String::from_utf8_lossy(&out.stdout);
+        let times: Vec<(f64, Option<f64>)> = text
+            .lines()
+            .map(|l| {
+                let (w, f) = l.split_once(' ')?;
+                Some((w.parse().ok()?, f.parse().ok()))
+            })
+            .collect::<Option<_>>()
+            .ok_or_else(|| format!("unreadable timings from the fresh process: {text:?}"))?;
+        if times.len() != self.count {
+            return Err(format!("{} timings from the fresh process for {} decodes", times.len(), self.count));
+        }
+        Ok(times)
     }
-    if !out.status.success() {
-        return Err(format!("timing the decodes in a fresh process failed ({})", out.status));
+}
+
+impl Drop for RetimeFiles {
+    fn drop(&mut self) {
+        for f in self.files.iter().chain([&self.list]) {
+            let _ = std::fs::remove_file(f);
+        }
     }
-    let text = String::from_utf8_lossy(&out.stdout);
-    let times: Vec<(f64, Option<f64>)> = text
-        .lines()
-        .map(|l| {
-            let (w, f) = l.split_once(' ')?;
-            Some((w.parse().ok()?, f.parse().ok()))
-        })
-        .collect::<Option<_>>()
-        .ok_or_else(|| format!("unreadable timings from the fresh process: {text:?}"))?;
-    if times.len() != retime.len() {
-        return Err(format!("{} timings from the fresh process for {} decodes", times.len(), retime.len()));
-    }
-    Ok(times)
 }
 
 fn real_main() -> Result<(), String> {
@@ -693,8 +711,9 @@ fn real_main() -> Result<(), String> {
         // window of a short decode) rarely covers them all, nor does an unlucky process.
         eprintln!("hymesh-bench: {name}: timing the decodes again ({RETIME_PASSES} passes, each in a fresh process)");
         let vf = (v * fc) as f64;
+        let files = RetimeFiles::write(&cli.work, &retime)?;
         for _ in 0..RETIME_PASSES {
-            for ((i, _), (whole, frames)) in retime.iter().zip(retime_in_child(&cli.work, &retime)?) {
+            for ((i, _), (whole, frames)) in retime.iter().zip(files.time()?) {
                 let row = &mut rows[*i];
                 if let Some(frames) = frames {
                     let frames = row.decode_frames_s.map_or(frames, |f| f.min(frames));
