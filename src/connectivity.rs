@@ -355,14 +355,17 @@ impl Open {
     /// `b`, the other ends of those with exactly one end in `{a, b}`, newest edge first, each vertex
     /// once, `next` left out, at most `NEAR`. (The two vertices' lists, both newest first, are
     /// merged as they are walked.) Also returns the number of open edges looked at.
-    fn near(&mut self, a: u32, b: u32, next: u64, limit: u32) -> (Near, u32) {
-        let mut out = Near { v: [0; NEAR], len: 0 };
+    fn near(&mut self, a: u32, b: u32, next: u64, limit: u32, out: &mut Near) -> u32 {
+        // The count in a register, the candidates padded with `NONE` (no vertex: the duplicate
+        // check compares all `NEAR` at once).
+        let mut len = 0;
+        let mut cand = [NONE; NEAR];
         let mut wa = Walk::new(self, a);
         let mut wb = Walk::new(self, b);
         let mut sa = wa.next(self);
         let mut sb = if b != a { wb.next(self) } else { None };
         let mut looked = 0;
-        while out.len < NEAR && looked < limit {
+        while len < NEAR && looked < limit {
             looked += 1;
             // The newer of the two heads (an edge at both ends appears in both lists: once).
             let s = match (sa, sb) {
@@ -390,12 +393,13 @@ impl Open {
                 (false, true) => u,
                 _ => continue,
             };
-            if other as u64 != next && !out.v[..out.len].contains(&other) {
-                out.v[out.len] = other;
-                out.len += 1;
+            if other as u64 != next && !cand.contains(&other) {
+                cand[len] = other;
+                len += 1;
             }
         }
-        (out, looked)
+        *out = Near { v: cand, len };
+        looked
     }
 }
 
@@ -414,7 +418,7 @@ enum Cands {
 }
 
 impl Near {
-    const EMPTY: Near = Near { v: [0; NEAR], len: 0 };
+    const EMPTY: Near = Near { v: [NONE; NEAR], len: 0 };
 
     fn as_slice(&self) -> &[u32] {
         &self.v[..self.len]
@@ -584,13 +588,16 @@ impl State {
         reference: Option<u32>,
     ) -> Result<u32, String> {
         let fresh = io.bit(&mut self.m.fresh[kind], want.is_some_and(|w| w as u64 == self.next));
-        let near = match cands {
-            Cands::None => Near::EMPTY,
+        let mut near = Near::EMPTY;
+        match cands {
+            Cands::None => {}
             // Only now that the vertex is known not to be fresh (about half the third vertices are).
-            Cands::Edge { a, b, limit } if !fresh => self.open.near(a, b, self.next, limit).0,
-            Cands::Edge { .. } => Near::EMPTY,
-            Cands::Found(near) => near,
-        };
+            Cands::Edge { a, b, limit } if !fresh => {
+                self.open.near(a, b, self.next, limit, &mut near);
+            }
+            Cands::Edge { .. } => {}
+            Cands::Found(found) => near = found,
+        }
         let near = near.as_slice();
         let v = if fresh {
             self.next as i64
@@ -750,7 +757,8 @@ pub fn code_triangles<B: BitIo>(
                 NearWalk::Capped => Cands::Edge { a, b, limit },
                 // The legacy budget counts every triangle's walk, so it is walked whether needed or not.
                 NearWalk::Uncapped => {
-                    let (near, looked) = st.open.near(a, b, st.next, limit);
+                    let mut near = Near::EMPTY;
+                    let looked = st.open.near(a, b, st.next, limit, &mut near);
                     looked_in_all += looked as u64;
                     if looked_in_all > budget {
                         return Err(format!(
