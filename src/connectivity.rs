@@ -256,8 +256,19 @@ struct Open {
 }
 
 impl Open {
-    fn new(vertex_count: usize) -> Open {
-        Open { head: vec![NONE; vertex_count], heavy: vec![false; vertex_count], ..Default::default() }
+    /// Open edges for `vertex_count` vertices, with room for `edges` of them (a hint: they grow
+    /// beyond it).
+    fn new(vertex_count: usize, edges: usize) -> Open {
+        let mut ranks = Ranks::default();
+        ranks.words.reserve(edges.div_ceil(64));
+        Open {
+            edge: Vec::with_capacity(edges),
+            ranks,
+            head: vec![NONE; vertex_count],
+            link: Vec::with_capacity(2 * edges),
+            heavy: vec![false; vertex_count],
+            ..Default::default()
+        }
     }
 
     fn open(&mut self, e: [u32; 2]) {
@@ -691,7 +702,10 @@ pub fn code_triangles<B: BitIo>(
     let mut looked_in_all = 0u64;
     let mut st = State {
         m: Models::default(),
-        open: Open::new(vertex_count),
+        // A closed mesh opens 3/2 edges a triangle, an open one up to 3 (room for the first: the
+        // vectors double past it). Capped, like the triangles' room below, against a header's
+        // absurd count.
+        open: Open::new(vertex_count, (count + count / 2 + 16).min(1 << 20)),
         cursor: None,
         recent: Recent::new(vertex_count),
         next: 0,
@@ -926,7 +940,7 @@ mod tests {
     #[test]
     fn newest_matches_the_ranks() {
         let mut rnd = crate::test_rng::lcg(3);
-        let mut open = Open::new(4);
+        let mut open = Open::new(4, 0);
         for step in 0..2000 {
             // Mostly recent edges closed, sometimes old ones: both ends of the walk back are met.
             let len = open.edge.len();
@@ -995,7 +1009,7 @@ mod tests {
         // Few vertices and many edges at once: every vertex passes `HEAVY` and is looked up in
         // the map; `find` must still give the newest live slot of the edge.
         let mut rnd = crate::test_rng::lcg(11);
-        let mut open = Open::new(6);
+        let mut open = Open::new(6, 0);
         for step in 0..4000 {
             let e = [rnd(6) as u32, rnd(6) as u32];
             let want = (0..open.edge.len()).rev().find(|&s| open.ranks.is_live(s) && open.edge[s] == e);
