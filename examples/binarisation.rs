@@ -15,20 +15,49 @@
 //! Not part of the format: the tree here is the candidate, with one context per node and none of
 //! the format's residual and sign contexts.
 
-use hymesh::internals::{BitIo, IntModel, Prob, RangeDecoder, RangeEncoder};
+use hymesh::internals::{BitIo, IntModel, Prob, RangeDecoder, RangeEncoder, SmallTree};
 use std::time::Instant;
 
-/// A 16-symbol bit tree over small residuals, escaping to an [`IntModel`] beyond ±7.
-#[derive(Clone, Default)]
+/// A way to code one residual (encoder: pass it; decoder: anything, the decoded one comes back).
+trait Binarisation: Default {
+    fn code<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32;
+}
+
+/// The format's, as a predictive frame's lanes code it (sign context 0).
+impl Binarisation for IntModel {
+    #[inline(always)]
+    fn code<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
+        self.code_in_inline(io, value, 0)
+    }
+}
+
+/// A 16-symbol bit tree (the project's [`SmallTree`] of 4 bits) whose symbol 15 escapes to an
+/// [`IntModel`] of the magnitude beyond ±7.
+#[derive(Default)]
 struct Tree {
-    nodes: [Prob; 16],
+    nodes: SmallTree<4>,
     escape: IntModel,
 }
 
-/// Symbol `s` (below 15) as a residual.
+impl Tree {
+    /// Codes symbol `sym` (15: `value` beyond ±7, then its excess) and returns the decoded symbol
+    /// and, for an escape, the decoded value.
+    #[inline(always)]
+    fn symbol<B: BitIo>(&mut self, io: &mut B, sym: usize, value: i32) -> (usize, i32) {
+        let s = self.nodes.code(io, sym as u32) as usize;
+        if s < 15 {
+            return (s, 0);
+        }
+        let e = self.escape.code(io, if value > 0 { value - 7 } else { value + 7 });
+        (s, if e > 0 { e + 7 } else { e - 7 })
+    }
+}
+
+/// Symbol `s` (below 15) of [`Tree`] as a residual.
 const VALUE: [i32; 15] = [0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6, -6, 7, -7];
 
-impl Tree {
+/// Symbols 0 … 14: 0, +1, -1, …, +7, -7.
+impl Binarisation for Tree {
     #[inline(always)]
     fn code<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
         let sym = match value.unsigned_abs() {
@@ -36,32 +65,23 @@ impl Tree {
             m @ 1..=7 => 2 * m as usize - (value > 0) as usize,
             _ => 15,
         };
-        let mut node = 1usize;
-        for k in (0..4).rev() {
-            node = 2 * node + io.bit(&mut self.nodes[node], (sym >> k) & 1 == 1) as usize;
-        }
-        let s = node - 16;
-        if s < 15 {
-            return VALUE[s];
-        }
-        let e = self.escape.code(io, if value > 0 { value - 7 } else { value + 7 });
-        if e > 0 {
-            e + 7
-        } else {
-            e - 7
+        match self.symbol(io, sym, value) {
+            (15, v) => v,
+            // A lookup, not a branch on the symbol.
+            (s, _) => VALUE[s],
         }
     }
 }
 
-/// The zero flag first (most residuals are zero at most thresholds), then a 16-symbol bit tree of
-/// the nonzero ones (±1 … ±7, one unused, escape to an [`IntModel`] beyond).
-#[derive(Clone, Default)]
+/// The zero flag first (most residuals are zero at most thresholds), then the tree of the nonzero
+/// ones: symbols 0 … 13 are +1, -1, …, +7, -7 (14 unused).
+#[derive(Default)]
 struct ZeroTree {
     zero: Prob,
     tree: Tree,
 }
 
-impl ZeroTree {
+impl Binarisation for ZeroTree {
     #[inline(always)]
     fn code<B: BitIo>(&mut self, io: &mut B, value: i32) -> i32 {
         if io.bit(&mut self.zero, value == 0) {
@@ -71,20 +91,16 @@ impl ZeroTree {
             m @ 1..=7 => 2 * (m as usize - 1) + (value < 0) as usize,
             _ => 15,
         };
-        let mut node = 1usize;
-        for k in (0..4).rev() {
-            node = 2 * node + io.bit(&mut self.tree.nodes[node], (sym >> k) & 1 == 1) as usize;
-        }
-        let s = node - 16;
-        if s < 14 {
-            let m = (s / 2 + 1) as i32;
-            return if s & 1 == 1 { -m } else { m };
-        }
-        let e = self.tree.escape.code(io, if value > 0 { value - 7 } else { value + 7 });
-        if e > 0 {
-            e + 7
-        } else {
-            e - 7
+        match self.tree.symbol(io, sym, value) {
+            (15, v) => v,
+            (s, _) => {
+                let m = (s / 2 + 1) as i32;
+                if s & 1 == 1 {
+                    -m
+                } else {
+                    m
+                }
+            }
         }
     }
 }
@@ -129,36 +145,24 @@ fn sample_hist(rnd: &mut u64, hist: &[f64; 16]) -> i32 {
     }
 }
 
-#[inline(never)]
-fn decode_int(bytes: &[Vec<u8>; 3], n: usize) -> i64 {
-    let mut d = bytes.each_ref().map(|b| RangeDecoder::new(b));
-    let mut m: [IntModel; 3] = Default::default();
-    let mut sum = 0i64;
-    for _ in 0..n {
-        let ([d0, d1, d2], [m0, m1, m2]) = (&mut d, &mut m);
-        sum += m0.code_in_inline(d0, 0, 0) as i64
-            + m1.code_in_inline(d1, 0, 0) as i64
-            + m2.code_in_inline(d2, 0, 0) as i64;
+/// Codes `vals` with `M` in three lanes (axis `a` in lane `a`).
+fn encode<M: Binarisation>(vals: &[[i32; 3]]) -> [Vec<u8>; 3] {
+    let mut enc: [RangeEncoder; 3] = std::array::from_fn(|_| RangeEncoder::new());
+    let mut m: [M; 3] = Default::default();
+    for v in vals {
+        for a in 0..3 {
+            m[a].code(&mut enc[a], v[a]);
+        }
     }
-    sum
+    enc.map(RangeEncoder::finish)
 }
 
+/// Decodes `n` vertices' residuals from three lanes, the three axes of a vertex in turn; returns
+/// their sum.
 #[inline(never)]
-fn decode_tree(bytes: &[Vec<u8>; 3], n: usize) -> i64 {
+fn decode<M: Binarisation>(bytes: &[Vec<u8>; 3], n: usize) -> i64 {
     let mut d = bytes.each_ref().map(|b| RangeDecoder::new(b));
-    let mut m: [Tree; 3] = Default::default();
-    let mut sum = 0i64;
-    for _ in 0..n {
-        let ([d0, d1, d2], [m0, m1, m2]) = (&mut d, &mut m);
-        sum += m0.code(d0, 0) as i64 + m1.code(d1, 0) as i64 + m2.code(d2, 0) as i64;
-    }
-    sum
-}
-
-#[inline(never)]
-fn decode_zero_tree(bytes: &[Vec<u8>; 3], n: usize) -> i64 {
-    let mut d = bytes.each_ref().map(|b| RangeDecoder::new(b));
-    let mut m: [ZeroTree; 3] = Default::default();
+    let mut m: [M; 3] = Default::default();
     let mut sum = 0i64;
     for _ in 0..n {
         let ([d0, d1, d2], [m0, m1, m2]) = (&mut d, &mut m);
@@ -202,19 +206,8 @@ type DecodeFn = fn(&[Vec<u8>; 3], usize) -> i64;
 fn compare(label: &str, vals: &[[i32; 3]]) {
     let n = vals.len();
     let want: i64 = vals.iter().flatten().map(|&x| x as i64).sum();
-    let mut enc: [[RangeEncoder; 3]; 3] = std::array::from_fn(|_| std::array::from_fn(|_| RangeEncoder::new()));
-    let mut mi: [IntModel; 3] = Default::default();
-    let mut mt: [Tree; 3] = Default::default();
-    let mut mz: [ZeroTree; 3] = Default::default();
-    for v in vals {
-        for a in 0..3 {
-            mi[a].code_in(&mut enc[0][a], v[a], 0);
-            mt[a].code(&mut enc[1][a], v[a]);
-            mz[a].code(&mut enc[2][a], v[a]);
-        }
-    }
-    let bytes = enc.map(|e| e.map(|x| x.finish()));
-    let decoders: [DecodeFn; 3] = [decode_int, decode_tree, decode_zero_tree];
+    let bytes = [encode::<IntModel>(vals), encode::<Tree>(vals), encode::<ZeroTree>(vals)];
+    let decoders: [DecodeFn; 3] = [decode::<IntModel>, decode::<Tree>, decode::<ZeroTree>];
     let mut best = [f64::INFINITY; 3];
     for _ in 0..30 {
         for k in 0..3 {

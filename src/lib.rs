@@ -110,7 +110,7 @@ pub mod internals {
         kernel_source, CheckParams, Chunk, DeltaParams, GpuBackend, GpuKernels, DELTA_CHECK_WGSL, FIT_ACCUMULATE_WGSL,
         OCTREE_CHECK_WGSL,
     };
-    pub use crate::intcoder::IntModel;
+    pub use crate::intcoder::{IntModel, SmallTree};
     pub use crate::octree::quantize_vectors;
     pub use crate::predict::{lanes_min, LANES_MIN, LANES_MIN_FLOOR};
     pub use crate::rangecoder::{BitIo, Prob, RangeDecoder, RangeEncoder};
