@@ -40,7 +40,7 @@ impl Default for IntModel {
 
 impl IntModel {
     /// Codes an unsigned magnitude `m >= 1` (class, then mantissa). The first two classes are
-    /// spelled out (most values are 1 to 3), the rest is out of line.
+    /// spelled out (most values are 1 to 3), the rest follows.
     #[inline(always)]
     fn magnitude<B: BitIo>(&mut self, io: &mut B, m: u32) -> u32 {
         if !io.bit(&mut self.class[0], m >= 2) {
@@ -53,7 +53,11 @@ impl IntModel {
     }
 
     /// [`IntModel::magnitude`] from class 2 on (both class decisions below it coded as "more").
-    #[inline(never)]
+    /// Inline in every caller: out of line, a value of 4 or more took the range coder's state
+    /// through a call, and whole streams decode 0–2 % faster without it (README, "Inline
+    /// magnitudes"). The nonzero path that calls it stays out of line: inline too, fox-walk read
+    /// 1–2 % slower.
+    #[inline(always)]
     fn magnitude_from_2<B: BitIo>(&mut self, io: &mut B, m: u32) -> u32 {
         let c_enc = 31 - m.max(1).leading_zeros();
         let mut c = 2u32;
