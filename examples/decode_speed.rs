@@ -3,17 +3,22 @@
 //! adjacency: what `BENCHMARKS.md` times), the best time to open the stream, and a digest of the
 //! decoded output (to check that two builds decode alike). With `--split`, also where the time goes:
 //! the best of as many runs again, frame by frame, for the key frames and the inter frames apart.
-//! `cargo run --release --example decode_speed -- [--runs N] [--split] a.hym [b.hym ...]`
+//! With `--open-only`, only the best time to open the stream over the runs (no frame decoded: finer
+//! for a short stream, whose whole decode each run would also time).
+//! `cargo run --release --example decode_speed -- [--runs N] [--split | --open-only] a.hym [b.hym ...]`
 use std::time::Instant;
 
 fn main() {
     let mut runs = 15usize;
     let mut split = false;
+    let mut open_only = false;
     let mut files = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         if a == "--split" {
             split = true;
+        } else if a == "--open-only" {
+            open_only = true;
         } else if a == "--runs" {
             runs = args.next().and_then(|n| n.parse().ok()).unwrap_or(runs);
         } else {
@@ -28,6 +33,18 @@ fn main() {
                 std::process::exit(1);
             }
         };
+        if open_only {
+            let mut best = f64::INFINITY;
+            for _ in 0..runs.max(1) {
+                let b = bytes.clone();
+                let t = Instant::now();
+                let d = hymesh::Decoder::new(b).expect("valid stream");
+                best = best.min(t.elapsed().as_secs_f64());
+                std::hint::black_box(d);
+            }
+            println!("{f}: opened in {:.2} us (best of {runs})", best * 1e6);
+            continue;
+        }
         let mut best = f64::INFINITY;
         let mut best_open = f64::INFINITY;
         let mut opening = f64::INFINITY;

@@ -5,8 +5,10 @@
 #
 #   bash experiments/measure.sh experiments/NAME.patch [PCT [RUNS [TURNS [SEQUENCE...]]]]
 #
-# Defaults: 0.05 %, `--runs 1500`, 3 turns, fox-walk. Prints each file's size and each turn's
-# `decode_speed --split` line. Needs a clean `src/` (the patch is applied and taken back out).
+# Defaults: 0.05 %, `--runs 1500`, 3 turns, fox-walk. Prints each file's size and, each turn, the
+# whole stream's rate and the `decode_speed --split` line (with OPEN=1 in the environment instead:
+# `decode_speed --open-only`, the best time to open the stream). Needs a clean `src/` (the patch is
+# applied and taken back out).
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
 patch=$1
@@ -38,8 +40,14 @@ for s in "${seqs[@]}"; do
     done
     for t in $(seq "$turns"); do
         for b in base exp; do
-            line=$(setarch -R "$work/$b/decode_speed" --runs "$runs" --split "$work/$b/$name.hym" | grep split)
-            echo "$name turn $t $b: ${line#*split: }"
+            if [ "${OPEN:-0}" = 1 ]; then
+                line=$(setarch -R "$work/$b/decode_speed" --runs "$runs" --open-only "$work/$b/$name.hym")
+                echo "$name turn $t $b: ${line#*: }"
+            else
+                out=$(setarch -R "$work/$b/decode_speed" --runs "$runs" --split "$work/$b/$name.hym")
+                whole=$(grep -o 'with opening the stream [0-9.]* M/s' <<< "$out")
+                echo "$name turn $t $b: whole stream ${whole#with opening the stream }; $(grep -o 'opening [0-9.]* ms; key.*' <<< "$out")"
+            fi
         done
     done
 done
