@@ -25,6 +25,8 @@ pub const PROB_BITS: u32 = 12;
 const PROB_ONE: u32 = 1 << PROB_BITS;
 /// Adaptation speed. Part of the format.
 const ADAPT_SHIFT: u32 = 5;
+/// [`Prob::update`]'s `k` for a 0.
+const UP_BIAS: i32 = (PROB_ONE - (1 << ADAPT_SHIFT) + 1) as i32;
 
 /// One adaptive binary context: the probability (out of 4096) that the next bit is 0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -77,12 +79,18 @@ impl Prob {
     }
 
     /// Adapts toward the bit just coded, given as a mask (all ones for 1), without a branch.
+    ///
+    /// A 1 takes `p - (p >> s)`, a 0 `p + ((PROB_ONE - p) >> s)` (`s = ADAPT_SHIFT`): both are
+    /// `p - ((p - k) >> s)`, an arithmetic shift, with `k` 0 for a 1 and `PROB_ONE - (2^s - 1)`
+    /// for a 0, since `(PROB_ONE - p) >> s` rounds down what `(p - PROB_ONE) >> s` would round
+    /// up, and adding `2^s - 1` before a shift that rounds down rounds up (tested for every
+    /// probability). One shift and one select on every decision, where the two rules took two
+    /// shifts and a blend.
     #[inline(always)]
     fn update(&mut self, mask: u32) {
-        let p = self.0 as u32;
-        let up = p + ((PROB_ONE - p) >> ADAPT_SHIFT);
-        let down = p - (p >> ADAPT_SHIFT);
-        self.0 = ((up & !mask) | (down & mask)) as u16;
+        let p = self.0 as i32;
+        let k = UP_BIAS & !(mask as i32);
+        self.0 = (p - ((p - k) >> ADAPT_SHIFT)) as u16;
     }
 }
 
@@ -389,6 +397,19 @@ impl<const WIDE: bool> BitIo for RangeDecoderOf<'_, WIDE> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn update_is_the_two_rules() {
+        // Every probability a context can hold (and the rest of 0..=PROB_ONE), both bits.
+        for p in 0..=PROB_ONE {
+            for bit in [false, true] {
+                let mut prob = Prob(p as u16);
+                prob.update((bit as u32).wrapping_neg());
+                let want = if bit { p - (p >> ADAPT_SHIFT) } else { p + ((PROB_ONE - p) >> ADAPT_SHIFT) };
+                assert_eq!(prob.0 as u32, want, "p {p}, bit {bit}");
+            }
+        }
+    }
 
     /// Mixed adaptive and raw bits through the coder of one width; returns the stream's length.
     fn round_trip<const WIDE: bool>(items: &[(usize, bool, u32)]) -> usize {
