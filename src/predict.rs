@@ -794,7 +794,9 @@ impl<'a, 'e> Frame<'a, 'e> {
                     let k = len as i64 + 1;
                     base = mean3(sv, k).map(|x| x as i32);
                 }
-                if !self.corr {
+                // A velocity base (`VEL` 1 or 2) comes only with predictors 2 and 3, which take
+                // the neighbours' motion: only the copies without one test for predictor 0.
+                if VEL == 0 && !self.corr {
                     acc[..3].fill(0);
                 }
                 cnt = below as i64;
