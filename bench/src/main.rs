@@ -289,10 +289,12 @@ pub const DECODE_MIN_S: f64 = 0.3;
 /// runs, hymesh's were timed over as little as 0.15 s, and windows that short read up to a fifth
 /// slow in some runs on a shared 2-core machine).
 pub const DECODE_MAX_RUNS: usize = 5000;
-/// Passes of timing every decode of a sequence again, after all its thresholds, each pass in a
-/// fresh process (each decode is timed `1 + RETIME_PASSES` times in all, windows apart; the best
-/// is kept), against bursts of other work on a shared machine and against one process's draw of
-/// addresses. Both move a short decode's best time: at 4a80227's codec, fox-walk 0.05 % (0.3 ms)
+/// Passes of timing every decode again once every sequence is encoded, each pass over every
+/// sequence in turn, each sequence's decodes in a fresh process (each decode is timed
+/// `1 + RETIME_PASSES` times in all, minutes apart; the best is kept), against bursts of other work
+/// on a shared machine and against one process's draw of addresses. (Until 2026-12-15 a sequence's
+/// passes ran right after its thresholds, back to back: at d682a97 one slow spell covered all six
+/// of fox-walk's, which read 15.8 M/s, its encode a third slower than the run before.) Both move a short decode's best time: at 4a80227's codec, fox-walk 0.05 % (0.3 ms)
 /// read 18.2 to 19.1 M vertex-frames/s in ten fresh processes of `decode_speed --runs 1500`, and
 /// 18.8 to 18.9 in ten with address-space randomisation off (`setarch -R`), run in turns with them;
 /// at 43e15d1, on a busier day, 15.6 to 18.6 and 15.8 to 18.6, while two runs of this bench on
@@ -546,8 +548,9 @@ struct RetimeFiles {
 }
 
 impl RetimeFiles {
-    fn write(work: &Path, retime: &[(usize, Retime)]) -> Result<RetimeFiles, String> {
-        let mut out = RetimeFiles { files: Vec::new(), list: work.join("retime.txt"), count: retime.len() };
+    fn write(work: &Path, tag: &str, retime: &[(usize, Retime)]) -> Result<RetimeFiles, String> {
+        let mut out =
+            RetimeFiles { files: Vec::new(), list: work.join(format!("retime-{tag}.txt")), count: retime.len() };
         let mut list = String::new();
         for (k, (_, what)) in retime.iter().enumerate() {
             let (kind, bytes) = match what {
@@ -555,7 +558,7 @@ impl RetimeFiles {
                 Retime::Grid(GridCodec::Zstd, b) => ("zstd", b),
                 Retime::Grid(GridCodec::Meshopt, b) => ("meshopt", b),
             };
-            let path = work.join(format!("retime-{k}.bin"));
+            let path = work.join(format!("retime-{tag}-{k}.bin"));
             std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
             list.push_str(&format!("{kind} {}\n", path.display()));
             out.files.push(path);
@@ -625,6 +628,8 @@ fn real_main() -> Result<(), String> {
     let mut series: Vec<FrameSeries> = Vec::new();
     let mut seqs: Vec<SeqInfo> = Vec::new();
     let mut dracopy = None;
+    // Per sequence: its vertex-frames, its rows to time again and their streams.
+    let mut retimes: Vec<(f64, Vec<usize>, RetimeFiles)> = Vec::new();
     for input in &inputs {
         let name = seq_name(input);
         let anim = io::read_animation(input, None).map_err(|e| e.to_string())?;
@@ -708,14 +713,19 @@ fn real_main() -> Result<(), String> {
             }
         }
         let _ = std::fs::remove_file(&raw);
-        // Every decode of the sequence timed again in `RETIME_PASSES` passes over them all, each
-        // in a fresh process: a burst of other work on a shared machine (which can cover a whole
-        // window of a short decode) rarely covers them all, nor does an unlucky process.
-        eprintln!("hymesh-bench: {name}: timing the decodes again ({RETIME_PASSES} passes, each in a fresh process)");
-        let vf = (v * fc) as f64;
-        let files = RetimeFiles::write(&cli.work, &retime)?;
-        for _ in 0..RETIME_PASSES {
-            for ((i, _), (whole, frames)) in retime.iter().zip(files.time()?) {
+        let files = RetimeFiles::write(&cli.work, &seqs.len().to_string(), &retime)?;
+        retimes.push(((v * fc) as f64, retime.into_iter().map(|(i, _)| i).collect(), files));
+    }
+    // Every decode timed again in `RETIME_PASSES` passes, each over every sequence in turn and
+    // each sequence's in a fresh process: a burst of other work on a shared machine (which can
+    // cover a whole window of a short decode, and at times every pass over one sequence run back
+    // to back) rarely covers them all, nor does an unlucky process.
+    for pass in 1..=RETIME_PASSES {
+        eprintln!(
+            "hymesh-bench: timing every decode again, pass {pass} of {RETIME_PASSES} (a fresh process a sequence)"
+        );
+        for (vf, indices, files) in &retimes {
+            for (i, (whole, frames)) in indices.iter().zip(files.time()?) {
                 let row = &mut rows[*i];
                 if let Some(frames) = frames {
                     let frames = row.decode_frames_s.map_or(frames, |f| f.min(frames));
@@ -727,6 +737,7 @@ fn real_main() -> Result<(), String> {
             }
         }
     }
+    drop(retimes);
     let meta = Meta {
         command: cli.command_line.clone().unwrap_or_else(|| std::env::args().collect::<Vec<_>>().join(" ")),
         commit: commit(),

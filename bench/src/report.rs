@@ -274,9 +274,9 @@ pub fn markdown(res: &Results) -> String {
            uses all cores, the grid peers and Draco one core. Decoding is on one core for every system, the best \
            of at least {} timed runs (and of as many more as fill {} s, at most {}) for hymesh (opening the stream, triangle list included, and every frame; the speed of \
            the frames alone, once the stream is open, is given beside it in the summary above: the rate of \
-           playback) and the grid peers, taken {} times (right after the encode, and in {} more passes over the \
-           sequence's decodes once every threshold of it is done, each pass in a fresh process, so that neither \
-           a burst of other work on a shared machine nor one process's draw of addresses (which moves a short \
+           playback) and the grid peers, taken {} times (right after the encode, and in {} more passes once every \
+           sequence is encoded, each pass over every sequence in turn, each sequence's decodes in a fresh \
+           process, so that neither a burst of other work on a shared machine nor one process's draw of addresses (which moves a short \
            decode's best time by a few per cent for the life of the process) decides them), one run for Draco (DracoPy's encode / decode calls from Python). Decode throughput is also given \
            against the memory-bandwidth bound of writing 12 bytes per vertex: this run measured memcpy at {:.2} GB/s \
            (best of 8 copies of 256 MiB), a bound of {} M vertex-frames/s. Everything is built by `cargo build \
