@@ -7,7 +7,8 @@
 #
 # Defaults: 0.05 %, `--runs 1500`, 3 turns, fox-walk. Prints each file's size and, each turn, the
 # whole stream's rate and the `decode_speed --split` line (with OPEN=1 in the environment instead:
-# `decode_speed --open-only`, the best time to open the stream). Needs a clean `src/` (the patch is
+# `decode_speed --open-only`, the best time to open the stream); then each build's best over the
+# turns (the highest rate, the lowest times). Needs a clean `src/` (the patch is
 # applied and taken back out).
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
@@ -49,6 +50,20 @@ for s in "${seqs[@]}"; do
                 echo "$name turn $t $b: whole stream ${whole#with opening the stream }; $(grep -o 'opening [0-9.]* ms; key.*' <<< "$out")"
             fi
         done
+    done | tee "$work/turns.txt"
+    # The best of the turns, per build: on a shared machine whole turns can fall in a slow spell, and
+    # the best is what the bench keeps.
+    for b in base exp; do
+        if [ "${OPEN:-0}" = 1 ]; then
+            grep " $b: opened" "$work/turns.txt" | awk -v n="$name" -v b="$b" '{t=$7+0; if (!m || t < m) m=t} END {printf "%s best %s: opened in %.2f us\n", n, b, m}'
+        else
+            # `NAME turn T BUILD: whole stream W M/s; opening O ms; key frames (K) S ms, NS ns a
+            # vertex; inter frames (I) S ms, NS ns a vertex-frame`.
+            grep " $b: whole" "$work/turns.txt" | awk -v n="$name" -v b="$b" '{
+                w=$7+0; o=$10+0; k=$17+0; f=$26+0
+                if (w > bw) bw=w; if (!bo || o < bo) bo=o; if (!bk || k < bk) bk=k; if (!bf || f < bf) bf=f
+            } END {printf "%s best %s: whole stream %.2f M/s; opening %.3f ms; key frames %.1f ns a vertex; inter frames %.1f ns a vertex-frame\n", n, b, bw, bo, bk, bf}'
+        fi
     done
 done
 rm -rf "$work"
