@@ -292,14 +292,14 @@ pub const DECODE_MAX_RUNS: usize = 5000;
 /// Passes of timing every decode again once every sequence is encoded, each pass over every
 /// sequence in turn, each sequence's decodes in a fresh process (each decode is timed
 /// `1 + RETIME_PASSES` times in all, minutes apart; the best is kept), against bursts of other work
-/// on a shared machine and against one process's draw of addresses. (Until 2026-12-15 a sequence's
-/// passes ran right after its thresholds, back to back: at d682a97 one slow spell covered all six
-/// of fox-walk's, which read 15.8 M/s, its encode a third slower than the run before.) Both move a short decode's best time: at 4a80227's codec, fox-walk 0.05 % (0.3 ms)
-/// read 18.2 to 19.1 M vertex-frames/s in ten fresh processes of `decode_speed --runs 1500`, and
-/// 18.8 to 18.9 in ten with address-space randomisation off (`setarch -R`), run in turns with them;
+/// on a shared machine and against one process's draw of addresses. Both move a short decode's
+/// best time: at 4a80227's codec, fox-walk 0.05 % (0.3 ms) read 18.2 to 19.1 M vertex-frames/s in
+/// ten fresh processes of `decode_speed --runs 1500`, and 18.8 to 18.9 in ten with address-space
+/// randomisation off (`setarch -R`), run in turns with them;
 /// at 43e15d1, on a busier day, 15.6 to 18.6 and 15.8 to 18.6, while two runs of this bench on
 /// cesium-man and fox-walk alone, minutes apart, read it at 19.4 and 19.3 (README, "Timing a short
-/// decode").
+/// decode"). Until 54a7709 a sequence's passes ran right after its thresholds, back to back: at
+/// d682a97 one slow spell covered all six of fox-walk's, which read 15.8 M/s.
 pub const RETIME_PASSES: usize = 5;
 
 /// Runs `f` at least `runs` times and until `DECODE_MIN_S` seconds have been timed (at most
@@ -737,7 +737,6 @@ fn real_main() -> Result<(), String> {
             }
         }
     }
-    drop(retimes);
     let meta = Meta {
         command: cli.command_line.clone().unwrap_or_else(|| std::env::args().collect::<Vec<_>>().join(" ")),
         commit: commit(),
