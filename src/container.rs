@@ -3,24 +3,14 @@
 //!
 //! Parsing never panics and never trusts a size field before checking it against the bytes present.
 
+use crate::encoder::Mode;
 use crate::error::{Error, Result};
 
 /// First 8 bytes of every `.hym` file.
 pub const MAGIC: [u8; 8] = [0x89, b'H', b'Y', b'M', b'\r', b'\n', 0x1A, b'\n'];
-/// Format version written by this build. 8: a predictive frame is in three lanes from half a byte
-/// a vertex ([`crate::predict::lanes_min`]: at least 128 bytes, at most 1,024). 7 (still read: the
-/// same from 1,024 bytes for every mesh): a predictive frame's header has a bit that codes its
-/// residuals' signs in the context of the previous vertex's residual (`predict.rs`). 6 (still read:
-/// the same without the bit): every stream's range coder has a 64-bit range,
-/// renormalised 32 bits at a time (`rangecoder.rs`). 5 (still read: the same with a 32-bit range,
-/// renormalised a byte at a time): the triangle block looks for a third vertex's
-/// candidates among the newest 64 open edges at its edge's ends (`connectivity::NearWalk`). 4 (still
-/// read: the same but among all of them): predictive frames of at least
-/// [`crate::predict::LANES_MIN`] (1,024) bytes are in three lanes. 3 (still read: the same but every
-/// predictive frame in one lane): the triangle block is coded against all open edges
-/// (`connectivity.rs`). 2 (not read): predictive frames weld twins, give twins their own context and
-/// have the smoothed-velocity predictor. 1: a development format.
-pub const VERSION: u16 = 8;
+/// Format version written by this build; docs/FORMAT.md has the table of versions and what each
+/// changed, and [`FormatFeatures::for_version`] is the one place that turns a version into features.
+pub const VERSION: u16 = 9;
 /// The oldest version this build reads.
 pub const OLDEST_READ: u16 = 3;
 /// The fewest bytes a triangle block of `triangle_count` triangles may have (see `parse_head`).
@@ -28,9 +18,60 @@ pub fn min_triangle_block(triangle_count: usize) -> usize {
     triangle_count.div_ceil(256).saturating_sub(8)
 }
 
-/// The fewest bytes a key frame's payload over `vertex_count` vertices may have (see `parse_frame`).
+/// The fewest bytes a key frame's coded stream over `vertex_count` vertices may have (see
+/// `parse_frame`); from version 9 the payload holds [`KEY_PREFIX_LEN`] bytes more.
 pub fn min_key_payload(vertex_count: usize) -> usize {
     vertex_count.saturating_sub(1024).div_ceil(256)
+}
+
+/// From version 9, a key frame's payload starts with these 4 bytes and its frame number (u32), so
+/// that a reader can find key frames by a forward scan when the index or a length is damaged.
+pub const KEY_SYNC: [u8; 4] = [0xE5, b'H', b'K', 0x0F];
+/// Bytes before the coded stream in a version-9 key frame's payload: [`KEY_SYNC`] and the number.
+pub const KEY_PREFIX_LEN: usize = 8;
+
+/// What a format version has: every version test of the reader goes through this.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FormatFeatures {
+    /// The 64-bit range coder (version 6 on); before it, the 32-bit one.
+    pub wide_range_coder: bool,
+    /// A third vertex's candidates among the newest 64 open edges (version 5 on); before it, all.
+    pub capped_near_walk: bool,
+    /// How predictive frames choose three lanes.
+    pub lanes: LanesRule,
+    /// Predictive frames carry the sign-context bit (version 7 on).
+    pub sign_contexts: bool,
+    /// Frame checksums bound to the frame's number, its predecessor and the stream, and key frames
+    /// with a sync prefix (version 9 on).
+    pub bound_checksums: bool,
+}
+
+/// When a predictive frame's payload is three lanes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LanesRule {
+    /// Always one stream (version 3).
+    Never,
+    /// From 1,024 bytes (versions 4 to 7).
+    Fixed,
+    /// From half a byte a vertex, at least 128 and at most 1,024 bytes (version 8 on).
+    PerVertex,
+}
+
+impl FormatFeatures {
+    /// The features of format version `v` (any version this build reads).
+    pub fn for_version(v: u16) -> FormatFeatures {
+        FormatFeatures {
+            wide_range_coder: v >= 6,
+            capped_near_walk: v >= 5,
+            lanes: match v {
+                ..=3 => LanesRule::Never,
+                4..=7 => LanesRule::Fixed,
+                _ => LanesRule::PerVertex,
+            },
+            sign_contexts: v >= 7,
+            bound_checksums: v >= 9,
+        }
+    }
 }
 
 /// Last 4 bytes of every `.hym` file.
@@ -40,6 +81,10 @@ pub const MAX_VERTICES: u32 = 1 << 26;
 pub const MAX_FRAMES: u32 = 1 << 24;
 pub const MAX_TRIANGLES: u32 = 1 << 27;
 const HEADER_LEN: usize = 78;
+/// Peak decoder memory per vertex and per triangle ([`Header::decode_memory`]), with headroom over
+/// what `examples/memory.rs` measures.
+const DECODE_BYTES_PER_VERTEX: u64 = 256;
+const DECODE_BYTES_PER_TRIANGLE: u64 = 64;
 
 /// How a frame is coded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
@@ -101,8 +146,9 @@ pub struct Header {
     pub lattice_origin: [f64; 3],
     pub lattice_unit: f64,
     pub lattice_r2: u32,
-    /// Encoder mode that wrote the stream (informational): 0 hybrid, 1 octree, 2 delta, 3 best.
-    pub mode: u8,
+    /// Encoder mode that wrote the stream (informational; `None` for a code this build does not
+    /// know).
+    pub mode: Option<Mode>,
     pub frame_rate: Option<f32>,
     pub start_frame: Option<f32>,
 }
@@ -127,7 +173,14 @@ impl Header {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn read(bytes: &[u8]) -> Result<Header> {
-        parse_head(bytes).map(|(h, _, _)| h)
+        parse_head(bytes).map(|h| h.header)
+    }
+
+    /// An upper bound on the memory, in bytes, that opening and decoding this stream takes (frame
+    /// by frame, as [`crate::Decoder::decode_frame`] and [`crate::Decoder::for_each_keep_going`]
+    /// do), from its counts: what [`crate::DecodeOptions::max_memory`] is checked against.
+    pub fn decode_memory(&self) -> u64 {
+        DECODE_BYTES_PER_VERTEX * self.vertex_count as u64 + DECODE_BYTES_PER_TRIANGLE * self.triangle_count as u64
     }
 }
 
@@ -148,6 +201,10 @@ pub struct FrameEntry {
 #[derive(Clone, Debug)]
 pub struct Layout {
     pub header: Header,
+    /// What the stream's version has.
+    pub features: FormatFeatures,
+    /// The stream tag that version-9 frame checksums start from ([`stream_tag`]; 0 before).
+    pub tag: u32,
     pub triangles_offset: u64,
     pub triangles_len: u32,
     pub triangles_crc: u32,
@@ -163,6 +220,31 @@ pub fn crc(bytes: &[u8]) -> u32 {
 /// Checksum of a frame: covers its length-and-kind field as well as its payload.
 pub fn frame_crc(word: &[u8], payload: &[u8]) -> u32 {
     let mut h = crc32fast::Hasher::new();
+    h.update(word);
+    h.update(payload);
+    h.finalize()
+}
+
+/// The stream tag of version 9: CRC-32 of the header fields (every byte after the header length,
+/// up to the header checksum) with the frame count's 4 bytes read as zeros (a streaming encoder
+/// writes the count last), followed by the triangle block's checksum (u32 LE). Every key frame's
+/// checksum starts from it, which binds frames to their stream.
+pub fn stream_tag(header_fields: &[u8], triangles_crc: u32) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    h.update(&header_fields[..4.min(header_fields.len())]);
+    h.update(&[0; 4]);
+    h.update(header_fields.get(8..).unwrap_or_default());
+    h.update(&triangles_crc.to_le_bytes());
+    h.finalize()
+}
+
+/// Checksum of frame `frame` in version 9: CRC-32 of `link` (u32 LE: the stream tag for a key
+/// frame, the previous frame's stored checksum otherwise), the frame number (u32 LE), the frame's
+/// length-and-kind word and its payload. A frame out of place, or of another stream, fails it.
+pub fn bound_frame_crc(link: u32, frame: u32, word: &[u8], payload: &[u8]) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    h.update(&link.to_le_bytes());
+    h.update(&frame.to_le_bytes());
     h.update(word);
     h.update(payload);
     h.finalize()
@@ -220,7 +302,7 @@ pub fn header_bytes(h: &Header) -> Vec<u8> {
     }
     out.extend_from_slice(&h.lattice_unit.to_le_bytes());
     out.extend_from_slice(&h.lattice_r2.to_le_bytes());
-    out.push(h.mode);
+    out.push(h.mode.map_or(u8::MAX, Mode::code));
     out.push(h.frame_rate.is_some() as u8 | ((h.start_frame.is_some() as u8) << 1));
     out.extend_from_slice(&h.frame_rate.unwrap_or(0.0).to_le_bytes());
     out.extend_from_slice(&h.start_frame.unwrap_or(0.0).to_le_bytes());
@@ -240,28 +322,50 @@ pub struct Writer<W: std::io::Write> {
     index: Vec<(u32, u64)>,
     frames: u32,
     scratch: Vec<u8>,
+    /// [`stream_tag`] of this stream.
+    tag: u32,
+    /// The checksum of the last frame written (what the next inter frame's checksum starts from).
+    last_crc: u32,
 }
 
 impl<W: std::io::Write> Writer<W> {
     pub fn new(mut out: W, h: &Header, triangles: &[u8]) -> std::io::Result<Writer<W>> {
         let mut head = header_bytes(h);
+        let tag = stream_tag(&head[12..12 + HEADER_LEN], crc(triangles));
         head.extend_from_slice(&(triangles.len() as u32).to_le_bytes());
         head.extend_from_slice(&crc(triangles).to_le_bytes());
         out.write_all(&head)?;
         out.write_all(triangles)?;
         let pos = (head.len() + triangles.len()) as u64;
-        Ok(Writer { out, pos, header: h.clone(), index: Vec::new(), frames: 0, scratch: Vec::new() })
+        let (index, scratch) = (Vec::new(), Vec::new());
+        Ok(Writer { out, pos, header: h.clone(), index, frames: 0, scratch, tag, last_crc: 0 })
     }
 
-    /// Appends one frame.
+    /// Appends one frame: `payload` is the coded stream (a key frame's sync prefix is added here).
     pub fn frame(&mut self, kind: FrameKind, payload: &[u8]) -> std::io::Result<()> {
-        if kind == FrameKind::Key {
-            self.index.push((self.frames, self.pos));
-        }
+        let f = self.frames;
+        let mut prefix = [0u8; KEY_PREFIX_LEN];
+        let prefix: &[u8] = if kind == FrameKind::Key {
+            self.index.push((f, self.pos));
+            prefix[..4].copy_from_slice(&KEY_SYNC);
+            prefix[4..].copy_from_slice(&f.to_le_bytes());
+            &prefix
+        } else {
+            &[]
+        };
         self.scratch.clear();
-        put_varint(&mut self.scratch, ((payload.len() as u64) << 2) | kind.to_bits());
-        let c = frame_crc(&self.scratch, payload);
+        put_varint(&mut self.scratch, (((prefix.len() + payload.len()) as u64) << 2) | kind.to_bits());
+        let link = if kind == FrameKind::Key { self.tag } else { self.last_crc };
+        let mut h = crc32fast::Hasher::new();
+        h.update(&link.to_le_bytes());
+        h.update(&f.to_le_bytes());
+        h.update(&self.scratch);
+        h.update(prefix);
+        h.update(payload);
+        let c = h.finalize();
+        self.last_crc = c;
         self.scratch.extend_from_slice(&c.to_le_bytes());
+        self.scratch.extend_from_slice(prefix);
         self.out.write_all(&self.scratch)?;
         self.out.write_all(payload)?;
         self.pos += (self.scratch.len() + payload.len()) as u64;
@@ -347,11 +451,38 @@ impl<'a> Cursor<'a> {
     }
 }
 
-/// Where the triangle block lies: offset, length, checksum.
-type TriangleBlock = (u64, u32, u32);
+/// A stream's header, checked, with where its triangle block and frames lie.
+struct Head<'a> {
+    header: Header,
+    features: FormatFeatures,
+    tag: u32,
+    triangles_offset: u64,
+    triangles_len: u32,
+    triangles_crc: u32,
+    /// At frame 0.
+    cursor: Cursor<'a>,
+}
 
-/// Parses the header and locates the triangle block; returns a cursor at frame 0.
-fn parse_head(bytes: &[u8]) -> Result<(Header, TriangleBlock, Cursor<'_>)> {
+impl Head<'_> {
+    fn layout(&self, frames: Vec<FrameEntry>, index: Vec<(u32, u64)>) -> Layout {
+        Layout {
+            header: self.header.clone(),
+            features: self.features,
+            tag: self.tag,
+            triangles_offset: self.triangles_offset,
+            triangles_len: self.triangles_len,
+            triangles_crc: self.triangles_crc,
+            frames,
+            index,
+        }
+    }
+}
+
+/// The largest magnitude of a lattice coordinate (decoded positions are `i32`).
+const LATTICE_REACH: f64 = 2_147_483_648.0;
+
+/// Parses the header and locates the triangle block; the cursor is left at frame 0.
+fn parse_head(bytes: &[u8]) -> Result<Head<'_>> {
     let mut c = Cursor { b: bytes, pos: 0 };
     let magic = c.take(8, "magic")?;
     if magic != MAGIC {
@@ -383,7 +514,7 @@ fn parse_head(bytes: &[u8]) -> Result<(Header, TriangleBlock, Cursor<'_>)> {
     let lattice_origin = [h.f64("")?, h.f64("")?, h.f64("")?];
     let lattice_unit = h.f64("")?;
     let lattice_r2 = h.u32("")?;
-    let mode = h.take(1, "")?[0];
+    let mode = Mode::from_code(h.take(1, "")?[0]);
     let flags = h.take(1, "")?[0];
     let fr = h.f32("")?;
     let sf = h.f32("")?;
@@ -417,6 +548,14 @@ fn parse_head(bytes: &[u8]) -> Result<(Header, TriangleBlock, Cursor<'_>)> {
     {
         return bad("threshold or lattice is not finite and positive".into());
     }
+    // Every lattice point (an i32 per axis) must come out as a finite float32: a forged origin or
+    // unit could otherwise decode to infinities that no check downstream would see.
+    let reach = |o: f64| o.abs() + LATTICE_REACH * lattice_unit;
+    if lattice_origin.iter().any(|&o| !(reach(o) <= f32::MAX as f64)) || !extent.is_finite() {
+        return bad(format!(
+            "lattice origin {lattice_origin:?} and unit {lattice_unit:e} reach beyond the float32 range"
+        ));
+    }
     // Every frame costs at least 5 bytes (length, checksum): reject counts the file cannot hold.
     let rest = (bytes.len() - c.pos) as u64;
     if frame_count as u64 * 5 > rest {
@@ -441,11 +580,15 @@ fn parse_head(bytes: &[u8]) -> Result<(Header, TriangleBlock, Cursor<'_>)> {
             format!("header claims {triangle_count} triangles, block holds {triangles_len} bytes"),
         ));
     }
-    Ok((header, (triangles_offset, triangles_len, triangles_crc), c))
+    let features = FormatFeatures::for_version(version);
+    let tag = if features.bound_checksums { stream_tag(hb, triangles_crc) } else { 0 };
+    Ok(Head { header, features, tag, triangles_offset, triangles_len, triangles_crc, cursor: c })
 }
 
-/// Reads frame `f`'s length-and-kind word and checksum at the cursor and steps over its payload.
-fn parse_frame(c: &mut Cursor<'_>, f: usize, vertex_count: u32) -> Result<FrameEntry> {
+/// Reads frame `f`'s length-and-kind word and checksum at the cursor and steps over its payload,
+/// checking what its structure says (frame 0 a key frame, a key frame's size and, from version 9,
+/// its sync prefix and number). The checksum is not checked here.
+fn parse_frame(c: &mut Cursor<'_>, f: usize, vertex_count: u32, features: FormatFeatures) -> Result<FrameEntry> {
     let at = c.pos as u64;
     let word = c.varint("frame length").map_err(|e| with_frame(e, f))?;
     let kind = FrameKind::from_bits(word & 3)
@@ -459,26 +602,72 @@ fn parse_frame(c: &mut Cursor<'_>, f: usize, vertex_count: u32) -> Result<FrameE
     }
     let crc = c.u32("frame checksum").map_err(|e| with_frame(e, f))?;
     let offset = c.pos as u64;
-    c.take(len as usize, "frame payload").map_err(|e| with_frame(e, f))?;
-    if kind == FrameKind::Key && (len as usize) < min_key_payload(vertex_count as usize) {
-        return Err(Error::corrupt(
-            at,
-            Some(f),
-            format!("key frame of {len} bytes cannot hold {vertex_count} vertices"),
-        ));
+    let payload = c.take(len as usize, "frame payload").map_err(|e| with_frame(e, f))?;
+    if kind == FrameKind::Key {
+        let prefix = if features.bound_checksums { KEY_PREFIX_LEN } else { 0 };
+        if (len as usize) < prefix + min_key_payload(vertex_count as usize) {
+            return Err(Error::corrupt(
+                at,
+                Some(f),
+                format!("key frame of {len} bytes cannot hold {vertex_count} vertices"),
+            ));
+        }
+        if prefix > 0 {
+            let number = u32::from_le_bytes(payload[4..8].try_into().unwrap());
+            if payload[..4] != KEY_SYNC || number as usize != f {
+                let what = if payload[..4] != KEY_SYNC {
+                    "no key-frame sync".to_string()
+                } else {
+                    format!("the key frame says it is frame {number}")
+                };
+                return Err(Error::corrupt(offset, Some(f), format!("frame {f}: {what}")));
+            }
+        }
     }
     Ok(FrameEntry { kind, offset, len: len as u32, crc, start: at })
+}
+
+impl Layout {
+    /// Whether frame `f`'s stored checksum matches its bytes (from version 9, also its number,
+    /// its predecessor's checksum and the stream). `f` must be located.
+    pub fn checksum_ok(&self, bytes: &[u8], f: usize) -> bool {
+        let e = &self.frames[f];
+        let (Some(word), Some(payload)) = (
+            bytes.get(e.start as usize..(e.offset as usize).saturating_sub(4)),
+            bytes.get(e.offset as usize..e.offset as usize + e.len as usize),
+        ) else {
+            return false;
+        };
+        if !self.features.bound_checksums {
+            return frame_crc(word, payload) == e.crc;
+        }
+        let link = match (e.kind, f.checked_sub(1)) {
+            (FrameKind::Key, _) | (_, None) => self.tag,
+            (_, Some(p)) => self.frames[p].crc,
+        };
+        bound_frame_crc(link, f as u32, word, payload) == e.crc
+    }
+
+    /// Bytes before the coded stream in frame `f`'s payload (a version-9 key frame's prefix).
+    pub fn coded_skip(&self, f: usize) -> usize {
+        if self.features.bound_checksums && self.frames[f].kind == FrameKind::Key {
+            KEY_PREFIX_LEN
+        } else {
+            0
+        }
+    }
 }
 
 /// Parses the header, triangle block location and frame table of a stream. Frame payloads are
 /// located, not checked: their checksums are verified when decoded. Any damage to the structure
 /// (a length word, the index, the trailer) is an error; [`parse_tolerant`] recovers from it.
 pub fn parse(bytes: &[u8]) -> Result<Layout> {
-    let (header, (triangles_offset, triangles_len, triangles_crc), mut c) = parse_head(bytes)?;
-    let frame_count = header.frame_count;
+    let mut head = parse_head(bytes)?;
+    let (frame_count, features) = (head.header.frame_count, head.features);
     let mut frames = Vec::with_capacity(frame_count as usize);
+    let c = &mut head.cursor;
     for f in 0..frame_count as usize {
-        frames.push(parse_frame(&mut c, f, header.vertex_count)?);
+        frames.push(parse_frame(c, f, head.header.vertex_count, features)?);
     }
     // Index and trailer.
     let index_at = c.pos as u64;
@@ -511,7 +700,7 @@ pub fn parse(bytes: &[u8]) -> Result<Layout> {
     if keys != index {
         return Err(Error::corrupt(index_at, None, "key-frame index disagrees with the frames"));
     }
-    Ok(Layout { header, triangles_offset, triangles_len, triangles_crc, frames, index })
+    Ok(head.layout(frames, index))
 }
 
 fn with_frame(e: Error, f: usize) -> Error {
@@ -610,26 +799,183 @@ fn read_index(bytes: &[u8], frames_start: usize, frame_count: u32) -> Result<(Ve
 }
 
 /// Like [`parse`], but recovers from damage after the header and the triangle block, so that every
-/// frame outside the damaged key-frame intervals can still be decoded:
+/// frame outside the damaged key-frame intervals can still be decoded, and never places a frame
+/// where it does not belong:
 ///
-/// - the index (found through the trailer, with its own checksum) gives every key frame's offset,
-///   so each key-frame interval is parsed on its own: a damaged length word loses the frames from
-///   it to the next key frame, nothing else;
-/// - without a usable index (truncated file, damaged index or trailer) the frames are parsed in
-///   order, and a damaged length word loses every frame after it.
+/// - from version 9, every frame is located by a walk that checks each checksum (which binds a
+///   frame to its number, its predecessor and the stream); after a frame that fails, a forward
+///   scan finds the next key frame by its sync prefix and checksum, so neither a damaged length
+///   nor a damaged index loses more than the frames up to the next key frame;
+/// - before version 9, the index (found through the trailer, with its own checksum) gives every key
+///   frame's offset, so each key-frame interval is parsed on its own; an interval whose frames do
+///   not end exactly where the index puts the next one is lost whole (its frames may be out of
+///   place). Without a usable index the frames are parsed in order and every frame after the first
+///   whose checksum fails is lost.
 ///
 /// Frames that cannot be located get placeholder entries (`start`, `offset` and `len` 0; kind
 /// `Key` where the index lists a key frame, else `Delta`) and are listed in
 /// `Recovery::unlocated`. A damaged header or an unreadable triangle list is still an error:
 /// nothing can be decoded without them.
 pub fn parse_tolerant(bytes: &[u8]) -> Result<(Layout, Recovery)> {
-    let (header, (triangles_offset, triangles_len, triangles_crc), c) = parse_head(bytes)?;
-    let (n, v) = (header.frame_count as usize, header.vertex_count);
-    let frames_start = c.pos;
+    let head = parse_head(bytes)?;
+    let index = read_index(bytes, head.cursor.pos, head.header.frame_count);
+    if head.features.bound_checksums {
+        Ok(walk_bound(bytes, &head, index))
+    } else {
+        Ok(walk_intervals(bytes, &head, index))
+    }
+}
+
+/// A frame-table entry for a frame that cannot be located.
+fn placeholder(kind: FrameKind) -> FrameEntry {
+    FrameEntry { kind, offset: 0, len: 0, crc: 0, start: 0 }
+}
+
+/// Version 9's tolerant parse: a checked walk with a forward scan for key frames after damage.
+///
+/// A frame is placed when its checksum (bound to its number, its predecessor and the stream)
+/// matches, or when it parses and the next frame's checksum, which starts from this frame's stored
+/// checksum and names the next number, matches: that proves its place and its length, so a frame
+/// damaged in place stays located (and is lost when decoded, with the frames depending on it).
+/// Anything else starts a scan for the next key frame placed the same way.
+fn walk_bound(bytes: &[u8], head: &Head<'_>, index: Result<(Vec<(u32, u64)>, usize)>) -> (Layout, Recovery) {
+    let n = head.header.frame_count as usize;
     let mut rec = Recovery::default();
-    let placeholder = |kind| FrameEntry { kind, offset: 0, len: 0, crc: 0, start: 0 };
+    let end = match &index {
+        Ok((_, index_at)) => *index_at,
+        Err(e) => {
+            rec.damage.push(e.into());
+            bytes.len()
+        }
+    };
+    let w = Walk { bytes: &bytes[..end], n, v: head.header.vertex_count, tag: head.tag, end_known: index.is_ok() };
+    let mut frames: Vec<FrameEntry> = Vec::with_capacity(n.min(bytes.len() / 5 + 1));
+    let mut pos = head.cursor.pos;
+    let mut f = 0;
+    while f < n {
+        let link = frames.last().map_or(head.tag, |e| e.crc);
+        match w.place(pos, f, link) {
+            Ok(e) => {
+                frames.push(e);
+                pos = (e.offset + e.len as u64) as usize;
+                f += 1;
+            }
+            Err(err) => {
+                let cause = Damage::from(&err);
+                rec.damage.push(cause.clone());
+                let found = w.scan_key(pos + 1, f);
+                let resume = found.as_ref().map_or(n, |(k, _)| *k);
+                if resume > f {
+                    rec.unlocated.push(LostRange { frames: f..resume, cause });
+                    frames.extend((f..resume).map(|_| placeholder(FrameKind::Delta)));
+                }
+                let Some((k, e)) = found else { break };
+                frames.push(e);
+                pos = (e.offset + e.len as u64) as usize;
+                f = k + 1;
+            }
+        }
+    }
+    let mut layout = head.layout(frames, Vec::new());
+    if let Ok((idx, index_at)) = index {
+        let keys: Vec<(u32, u64)> = (0..n)
+            .filter(|&i| layout.frames[i].kind == FrameKind::Key && layout.frames[i].len > 0)
+            .map(|i| (i as u32, layout.frames[i].start))
+            .collect();
+        if rec.unlocated.is_empty() && pos != index_at {
+            rec.damage.push(Damage {
+                offset: pos as u64,
+                frame: Some(n - 1),
+                message: format!("the frames end at byte {pos}, the index starts at byte {index_at}"),
+            });
+        } else if rec.unlocated.is_empty() && keys != idx {
+            rec.damage.push(Damage {
+                offset: index_at as u64,
+                frame: None,
+                message: "key-frame index disagrees with the frames".into(),
+            });
+        }
+        layout.index = idx;
+    }
+    (layout, rec)
+}
+
+/// What [`walk_bound`] places frames by.
+struct Walk<'a> {
+    /// The bytes up to the index (or the end of the file without one).
+    bytes: &'a [u8],
+    n: usize,
+    v: u32,
+    tag: u32,
+    /// Whether `bytes` ends where the index says the frames end.
+    end_known: bool,
+}
+
+impl Walk<'_> {
+    /// Frame `f` at `pos`, its checksum starting from `link`, if it can be placed there.
+    fn place(&self, pos: usize, f: usize, link: u32) -> Result<FrameEntry> {
+        let mut c = Cursor { b: self.bytes, pos };
+        let e = parse_frame(&mut c, f, self.v, FormatFeatures::for_version(VERSION))?;
+        let link = if e.kind == FrameKind::Key { self.tag } else { link };
+        if self.checksum(&e, f, link) || self.confirmed(&e, f) {
+            return Ok(e);
+        }
+        Err(Error::corrupt(e.offset, Some(f), "frame checksum mismatch, and the next frame does not follow it"))
+    }
+
+    fn checksum(&self, e: &FrameEntry, f: usize, link: u32) -> bool {
+        let word = &self.bytes[e.start as usize..e.offset as usize - 4];
+        let payload = &self.bytes[e.offset as usize..][..e.len as usize];
+        bound_frame_crc(link, f as u32, word, payload) == e.crc
+    }
+
+    /// Whether the frame after `e` (frame `f`) is in place, its checksum starting from `e`'s:
+    /// then `e`'s place and length are right even though its own checksum fails.
+    fn confirmed(&self, e: &FrameEntry, f: usize) -> bool {
+        let next = (e.offset + e.len as u64) as usize;
+        if f + 1 == self.n {
+            return self.end_known && next == self.bytes.len();
+        }
+        let mut c = Cursor { b: self.bytes, pos: next };
+        let Ok(g) = parse_frame(&mut c, f + 1, self.v, FormatFeatures::for_version(VERSION)) else { return false };
+        let link = if g.kind == FrameKind::Key { self.tag } else { e.crc };
+        self.checksum(&g, f + 1, link)
+    }
+
+    /// The first key frame numbered `after` or later whose payload starts at or after `from`,
+    /// found by its sync prefix and placed as [`Walk::place`] places frames.
+    fn scan_key(&self, from: usize, after: usize) -> Option<(usize, FrameEntry)> {
+        let b = self.bytes;
+        let mut m = from;
+        while m + KEY_PREFIX_LEN <= b.len() {
+            m += b[m..].windows(4).position(|w| w == KEY_SYNC)?;
+            let k = b.get(m + 4..m + 8).map(|x| u32::from_le_bytes(x.try_into().unwrap()) as usize)?;
+            if (after..self.n).contains(&k) {
+                // The payload starts at `m`: the checksum ends there, and the word before it.
+                for wlen in 1..=10usize {
+                    let Some(start) = m.checked_sub(4 + wlen).filter(|&s| s + 1 >= from) else { break };
+                    let mut c = Cursor { b, pos: start };
+                    let Ok(e) = parse_frame(&mut c, k, self.v, FormatFeatures::for_version(VERSION)) else { continue };
+                    if e.kind == FrameKind::Key
+                        && e.offset as usize == m
+                        && (self.checksum(&e, k, self.tag) || self.confirmed(&e, k))
+                    {
+                        return Some((k, e));
+                    }
+                }
+            }
+            m += 1;
+        }
+        None
+    }
+}
+
+/// The tolerant parse before version 9: key-frame intervals through the index.
+fn walk_intervals(bytes: &[u8], head: &Head<'_>, index: Result<(Vec<(u32, u64)>, usize)>) -> (Layout, Recovery) {
+    let (n, v, features) = (head.header.frame_count as usize, head.header.vertex_count, head.features);
+    let frames_start = head.cursor.pos;
+    let mut rec = Recovery::default();
     let mut frames = Vec::with_capacity(n);
-    let index = read_index(bytes, frames_start, header.frame_count);
     // Key-frame intervals: (first frame, end frame, start offset, end offset if known).
     let intervals: Vec<(usize, usize, usize, Option<usize>)> = match &index {
         Ok((idx, index_at)) => (0..idx.len())
@@ -647,8 +993,9 @@ pub fn parse_tolerant(bytes: &[u8]) -> Result<(Layout, Recovery)> {
     for (first, end, start, end_off) in intervals {
         let mut c = Cursor { b: &bytes[..end_off.unwrap_or(bytes.len())], pos: start };
         let mut complete = true;
+        let from = frames.len();
         for f in first..end {
-            let r = parse_frame(&mut c, f, v).and_then(|e| {
+            let r = parse_frame(&mut c, f, v, features).and_then(|e| {
                 // With an index, the kinds must be the ones it implies.
                 if end_off.is_some() && (e.kind == FrameKind::Key) != (f == first) {
                     let what = if f == first {
@@ -657,6 +1004,12 @@ pub fn parse_tolerant(bytes: &[u8]) -> Result<(Layout, Recovery)> {
                         "a key frame the index does not list"
                     };
                     return Err(Error::corrupt(e.start, Some(f), format!("frame {f} is {what}")));
+                }
+                // Without an index nothing says where a frame starts but the lengths before it:
+                // after a frame that fails its checksum, they cannot be trusted.
+                let payload = &bytes[e.offset as usize..][..e.len as usize];
+                if end_off.is_none() && frame_crc(&bytes[e.start as usize..e.offset as usize - 4], payload) != e.crc {
+                    return Err(Error::corrupt(e.offset, Some(f), "frame checksum mismatch"));
                 }
                 Ok(e)
             });
@@ -674,16 +1027,23 @@ pub fn parse_tolerant(bytes: &[u8]) -> Result<(Layout, Recovery)> {
             }
         }
         if let Some(e) = end_off.filter(|&e| complete && c.pos != e) {
-            rec.damage.push(Damage {
+            // The frames parsed, but end elsewhere than the index says: bytes were inserted, removed
+            // or moved, and nothing says which of these frames are in their place.
+            let cause = Damage {
                 offset: c.pos as u64,
-                frame: Some(end - 1),
+                frame: Some(first),
                 message: format!(
                     "frames {first}..{end} end at byte {}, the index puts what follows at byte {e}",
                     c.pos
                 ),
-            });
+            };
+            rec.damage.push(cause.clone());
+            rec.unlocated.push(LostRange { frames: first..end, cause });
+            for (g, slot) in frames[from..].iter_mut().enumerate() {
+                *slot = placeholder(if g == 0 { FrameKind::Key } else { FrameKind::Delta });
+            }
         }
     }
     let index = index.map(|i| i.0).unwrap_or_default();
-    Ok((Layout { header, triangles_offset, triangles_len, triangles_crc, frames, index }, rec))
+    (head.layout(frames, index), rec)
 }

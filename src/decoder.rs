@@ -5,7 +5,7 @@ use std::path::Path;
 
 use crate::animation::{Adjacency, Animation};
 use crate::connectivity::{code_triangles, NearWalk};
-use crate::container::{self, crc, Damage, FrameEntry, FrameKind, Header, Layout, LostRange, Recovery};
+use crate::container::{self, crc, Damage, FrameEntry, FrameKind, Header, LanesRule, Layout, LostRange, Recovery};
 use crate::delta::{code_delta, DeltaModels};
 use crate::error::{Error, Result};
 use crate::intra::{code_intra, IntraModels};
@@ -22,6 +22,53 @@ struct State {
     delta: DeltaModels,
     predict: PredictModels,
     scratch: PredictScratch,
+}
+
+/// The memory a decoder may take unless told otherwise ([`DecodeOptions::max_memory`]): 4 GiB.
+pub const DEFAULT_MAX_MEMORY: u64 = 4 << 30;
+
+/// How a stream is opened: strictly or for recovery, and the most memory it may take.
+///
+/// ```
+/// # let anim = hymesh::Animation::new(vec![[0, 1, 2]], vec![vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]]).unwrap();
+/// # let bytes = hymesh::Encoder::new(hymesh::EncodeOptions::new(hymesh::Threshold::Percent(1.0)).device(hymesh::Device::Cpu)).encode(&anim).unwrap().bytes;
+/// let opts = hymesh::DecodeOptions::new().tolerant(true).max_memory(256 << 20);
+/// let dec = hymesh::Decoder::with_options(bytes, &opts)?;
+/// assert_eq!(dec.frame_count(), 1);
+/// # Ok::<(), hymesh::Error>(())
+/// ```
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct DecodeOptions {
+    /// Recover from damage ([`Decoder::new_tolerant`]) instead of refusing it ([`Decoder::new`]).
+    pub tolerant: bool,
+    /// The most memory the decoder may take, in bytes, as [`Header::decode_memory`] estimates it
+    /// from the stream's counts; a stream that needs more is refused with
+    /// [`Error::MemoryLimit`] before anything is allocated.
+    pub max_memory: u64,
+}
+
+impl Default for DecodeOptions {
+    fn default() -> Self {
+        DecodeOptions { tolerant: false, max_memory: DEFAULT_MAX_MEMORY }
+    }
+}
+
+impl DecodeOptions {
+    /// Strict, with the default memory limit ([`DEFAULT_MAX_MEMORY`]).
+    pub fn new() -> Self {
+        Self::default()
+    }
+    /// Sets [`DecodeOptions::tolerant`].
+    pub fn tolerant(mut self, on: bool) -> Self {
+        self.tolerant = on;
+        self
+    }
+    /// Sets [`DecodeOptions::max_memory`] (bytes).
+    pub fn max_memory(mut self, bytes: u64) -> Self {
+        self.max_memory = bytes;
+        self
+    }
 }
 
 /// Decodes `.hym` streams, sequentially or by seeking to any frame through the key-frame index.
@@ -48,8 +95,28 @@ impl Decoder {
     /// It allocates about 70 bytes a vertex (the triangle list and the adjacency the predictors
     /// read); [`Header::read`] gives the counts first, without allocating.
     pub fn new(bytes: Vec<u8>) -> Result<Decoder> {
-        let layout = container::parse(&bytes)?;
-        Decoder::with_layout(bytes, layout, Recovery::default())
+        Decoder::with_options(bytes, &DecodeOptions::new())
+    }
+
+    /// Opens a stream held in memory as `opts` says: strictly or for recovery, within a memory
+    /// limit.
+    pub fn with_options(bytes: Vec<u8>, opts: &DecodeOptions) -> Result<Decoder> {
+        let (layout, recovery) = if opts.tolerant {
+            let head = Header::read(&bytes)?;
+            check_memory(&head, opts.max_memory)?;
+            container::parse_tolerant(&bytes)?
+        } else {
+            let head = Header::read(&bytes)?;
+            check_memory(&head, opts.max_memory)?;
+            (container::parse(&bytes)?, Recovery::default())
+        };
+        Decoder::with_layout(bytes, layout, recovery)
+    }
+
+    /// Reads a `.hym` file and opens it as `opts` says ([`Decoder::with_options`]).
+    pub fn open_with(path: &Path, opts: &DecodeOptions) -> Result<Decoder> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Decoder::with_options(bytes, opts)
     }
 
     /// Parses a possibly damaged stream, for recovery: only a damaged header or triangle list is an
@@ -59,8 +126,7 @@ impl Decoder {
     /// next key frame; without it (a truncated file, a damaged index) every frame after the damage
     /// is lost. [`Decoder::damage`] lists what was found. On an intact stream this is [`Decoder::new`].
     pub fn new_tolerant(bytes: Vec<u8>) -> Result<Decoder> {
-        let (layout, recovery) = container::parse_tolerant(&bytes)?;
-        Decoder::with_layout(bytes, layout, recovery)
+        Decoder::with_options(bytes, &DecodeOptions::new().tolerant(true))
     }
 
     /// Reads a possibly damaged `.hym` file (see [`Decoder::new_tolerant`]).
@@ -69,15 +135,16 @@ impl Decoder {
         Decoder::new_tolerant(bytes)
     }
 
+    /// Opens a stream already parsed (its memory checked).
     fn with_layout(bytes: Vec<u8>, layout: Layout, recovery: Recovery) -> Result<Decoder> {
         let h = &layout.header;
         let tb = &bytes[layout.triangles_offset as usize..][..layout.triangles_len as usize];
         if crc(tb) != layout.triangles_crc {
             return Err(Error::corrupt(layout.triangles_offset, None, "triangle block checksum mismatch"));
         }
-        let walk = if h.version >= 5 { NearWalk::Capped } else { NearWalk::Uncapped };
+        let walk = if layout.features.capped_near_walk { NearWalk::Capped } else { NearWalk::Uncapped };
         let (tc, vc) = (h.triangle_count as usize, h.vertex_count as usize);
-        let triangles = if h.version >= 6 {
+        let triangles = if layout.features.wide_range_coder {
             code_triangles(&mut RangeDecoder::new(tb), tc, vc, None, walk)
         } else {
             code_triangles(&mut RangeDecoder32::new(tb), tc, vc, None, walk)
@@ -90,8 +157,7 @@ impl Decoder {
 
     /// Reads and parses a `.hym` file.
     pub fn open(path: &Path) -> Result<Decoder> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        Decoder::new(bytes)
+        Decoder::open_with(path, &DecodeOptions::new())
     }
 
     pub fn header(&self) -> &Header {
@@ -184,10 +250,8 @@ impl Decoder {
             };
             return Err(Error::corrupt(c.offset, Some(frame), msg));
         }
-        let e = self.layout.frames[frame];
-        let payload = &self.bytes[e.offset as usize..][..e.len as usize];
-        let word = &self.bytes[e.start as usize..e.offset as usize - 4];
-        if container::frame_crc(word, payload) != e.crc {
+        if !self.layout.checksum_ok(&self.bytes, frame) {
+            let e = self.layout.frames[frame];
             return Err(Error::corrupt(e.offset, Some(frame), "frame checksum mismatch"));
         }
         Ok(())
@@ -195,7 +259,7 @@ impl Decoder {
 
     /// Decodes frame `f` into the state (which must be at `f`, or `f` must be a key frame).
     fn step(&mut self, f: usize) -> Result<()> {
-        if self.layout.header.version >= 6 {
+        if self.layout.features.wide_range_coder {
             self.step_with::<true>(f)
         } else {
             self.step_with::<false>(f)
@@ -209,7 +273,7 @@ impl Decoder {
             return Err(err);
         }
         let e = self.layout.frames[f];
-        let payload = &self.bytes[e.offset as usize..][..e.len as usize];
+        let payload = &self.bytes[e.offset as usize..][..e.len as usize][self.layout.coded_skip(f)..];
         let mut rd = RangeDecoderOf::<WIDE>::new(payload);
         let v = self.vertex_count();
         // An inter frame updates the state in place (it holds every adaptive model, kilobytes that
@@ -240,13 +304,13 @@ impl Decoder {
                     _ => {
                         let step = self.lattice.intra_step();
                         let (p2, models, scratch) = (s.prev2.as_deref(), &mut s.predict, &mut s.scratch);
-                        let version = self.layout.header.version;
-                        let lanes_min = match version {
-                            3 => None,
-                            4..=7 => Some(LANES_MIN),
-                            _ => Some(lanes_min(s.prev.len())),
+                        let features = self.layout.features;
+                        let lanes_min = match features.lanes {
+                            LanesRule::Never => None,
+                            LanesRule::Fixed => Some(LANES_MIN),
+                            LanesRule::PerVertex => Some(lanes_min(s.prev.len())),
                         };
-                        let signs = version >= 7;
+                        let signs = features.sign_contexts;
                         decode_predict::<WIDE>(payload, lanes_min, signs, &s.prev, p2, &self.adj, step, models, scratch)
                     }
                 };
@@ -291,17 +355,33 @@ impl Decoder {
     /// ```
     #[allow(clippy::type_complexity)] // spelled out, it reads best in the docs
     pub fn decode_all_keep_going(&mut self) -> (Vec<Option<Vec<[f32; 3]>>>, Vec<LostRange>) {
+        let mut frames: Vec<Option<Vec<[f32; 3]>>> = Vec::with_capacity(self.frame_count().min(1 << 16));
+        let lost = self.for_each_keep_going(|_, p| {
+            frames.push(p.map(<[_]>::to_vec));
+            Ok(())
+        });
+        (frames, lost.unwrap_or_default())
+    }
+
+    /// [`Decoder::decode_all_keep_going`] one frame at a time, in bounded memory: `visit` gets every
+    /// frame in order, `Some` with its positions when intact and `None` when lost, as soon as it is
+    /// known. An error from `visit` stops the decode and is returned; otherwise the lost ranges.
+    pub fn for_each_keep_going(
+        &mut self,
+        mut visit: impl FnMut(usize, Option<&[[f32; 3]]>) -> Result<()>,
+    ) -> Result<Vec<LostRange>> {
         let n = self.frame_count();
-        let mut frames: Vec<Option<Vec<[f32; 3]>>> = Vec::with_capacity(n.min(1 << 16));
         let mut lost = Vec::new();
         self.state = None;
         let mut f = 0;
         while f < n {
             match self.decode_frame(f) {
-                Ok(p) => frames.push(Some(p)),
+                Ok(p) => visit(f, Some(&p))?,
                 Err(e) => {
                     let next = (f + 1..n).find(|&g| self.layout.frames[g].kind == FrameKind::Key).unwrap_or(n);
-                    frames.resize_with(next, || None);
+                    for g in f..next {
+                        visit(g, None)?;
+                    }
                     lost.push(LostRange { frames: f..next, cause: Damage::from(&e) });
                     f = next;
                     continue;
@@ -309,7 +389,7 @@ impl Decoder {
             }
             f += 1;
         }
-        (frames, lost)
+        Ok(lost)
     }
 
     /// Decodes every frame; the first damaged frame is an error.
@@ -326,4 +406,17 @@ impl Decoder {
             start_frame: h.start_frame,
         })
     }
+}
+
+/// Refuses a stream whose counts need more memory than `limit` ([`Header::decode_memory`]).
+fn check_memory(h: &Header, limit: u64) -> Result<()> {
+    let needed = h.decode_memory();
+    if needed > limit {
+        return Err(Error::MemoryLimit {
+            needed,
+            limit,
+            what: format!("{} vertices, {} triangles", h.vertex_count, h.triangle_count),
+        });
+    }
+    Ok(())
 }

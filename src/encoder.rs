@@ -81,6 +81,11 @@ impl Mode {
             Mode::Best => 3,
         }
     }
+    /// The mode a header's code names (`None` for a code no version assigns).
+    pub(crate) fn from_code(code: u8) -> Option<Mode> {
+        [Mode::Hybrid, Mode::Octree, Mode::Delta, Mode::Best].into_iter().find(|m| m.code() == code)
+    }
+    /// Its name on the command line and in reports.
     pub fn name(self) -> &'static str {
         match self {
             Mode::Best => "best",
@@ -123,6 +128,7 @@ pub struct EncodeOptions {
 }
 
 impl EncodeOptions {
+    /// The defaults for a bound: mode [`Mode::Best`], key frame 0 only, device [`Device::Auto`].
     pub fn new(max_error: Threshold) -> Self {
         EncodeOptions {
             max_error,
@@ -133,6 +139,26 @@ impl EncodeOptions {
             max_depth: 16,
             magnitude_limit: None,
         }
+    }
+    /// Sets [`EncodeOptions::mode`].
+    pub fn mode(mut self, mode: Mode) -> Self {
+        self.mode = mode;
+        self
+    }
+    /// Sets [`EncodeOptions::keyframe_interval`].
+    pub fn keyframe_interval(mut self, n: u32) -> Self {
+        self.keyframe_interval = n;
+        self
+    }
+    /// Sets [`EncodeOptions::device`].
+    pub fn device(mut self, device: Device) -> Self {
+        self.device = device;
+        self
+    }
+    /// Sets [`EncodeOptions::keep_reconstruction`].
+    pub fn keep_reconstruction(mut self, on: bool) -> Self {
+        self.keep_reconstruction = on;
+        self
     }
 }
 
@@ -378,7 +404,7 @@ impl Setup {
             lattice_origin: lattice.origin,
             lattice_unit: lattice.unit,
             lattice_r2: lattice.r2,
-            mode: opts.mode.code(),
+            mode: Some(opts.mode),
             frame_rate,
             start_frame,
         };
@@ -645,7 +671,12 @@ impl IntervalCoder {
                 self.models.predict = PredictModels::with_twins(twins, ctx.adj);
                 CodedFrame {
                     kind: FrameKind::Key,
-                    stats: FrameStats { kind: Some(FrameKind::Key), bytes: payload.len(), ..Default::default() },
+                    // The container adds the key frame's sync prefix to its payload.
+                    stats: FrameStats {
+                        kind: Some(FrameKind::Key),
+                        bytes: payload.len() + crate::container::KEY_PREFIX_LEN,
+                        ..Default::default()
+                    },
                     payload,
                     rec,
                 }

@@ -7,6 +7,7 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Everything that can go wrong when reading, encoding or decoding.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A file could not be read or written.
     #[error("{path}: {source}")]
@@ -45,6 +46,14 @@ pub enum Error {
     /// A request outside what the stream holds.
     #[error("{0}")]
     OutOfRange(String),
+    /// Decoding the stream would take more memory than the limit allows
+    /// ([`crate::DecodeOptions::max_memory`]); a small forged file can claim millions of vertices.
+    #[error(
+        "decoding this stream needs about {} MiB ({what}), more than the limit of {} MiB; \
+         raise the limit (--max-memory) if the stream is trusted",
+        needed.div_ceil(1 << 20), limit >> 20
+    )]
+    MemoryLimit { needed: u64, limit: u64, what: String },
 }
 
 impl Error {

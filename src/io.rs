@@ -110,8 +110,11 @@ pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<Pc2> {
     if points <= 0 || samples <= 0 {
         return Err(Error::bad_input(path, format!("PC2 header: {points} points, {samples} samples")));
     }
-    let need = (points as u64) * (samples as u64) * 12 + 32;
-    if (bytes.len() as u64) < need {
+    // Checked: a forged header's product can wrap u64 and pass a plain comparison.
+    let need =
+        (points as u64).checked_mul(samples as u64).and_then(|n| n.checked_mul(12)).and_then(|n| n.checked_add(32));
+    if need.is_none_or(|need| (bytes.len() as u64) < need) {
+        let need = need.map_or("more than 2^64".to_string(), |n| n.to_string());
         return Err(Error::bad_input(
             path,
             format!(
@@ -177,26 +180,255 @@ pub fn obj_text(positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> String {
     s
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder, renamed into place when
-/// complete: an interrupted or failing write leaves any existing file untouched.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+/// An output file written whole or not at all: the bytes go to a temporary file beside `path`
+/// (`.NAME.hymesh-PID.tmp`), renamed over `path` by [`AtomicFile::commit`]; dropped uncommitted, it
+/// removes the temporary file. Temporary files that an interrupted run left (its process gone)
+/// are removed when the next one writes the same output. An existing `path` that is not a regular
+/// file (a FIFO, `/dev/null`, a terminal) is written in place instead, never replaced; a folder is
+/// an error.
+pub struct AtomicFile {
+    path: PathBuf,
+    /// The temporary file, or `None` when writing in place.
+    tmp: Option<PathBuf>,
+    file: std::io::BufWriter<fs::File>,
+}
+
+impl AtomicFile {
+    /// Starts writing `path`.
+    pub fn create(path: &Path) -> Result<AtomicFile> {
+        check_output(path)?;
+        if fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+            let f = fs::OpenOptions::new().write(true).open(path).map_err(|e| Error::io(path, e))?;
+            return Ok(AtomicFile { path: path.to_path_buf(), tmp: None, file: std::io::BufWriter::new(f) });
+        }
+        let (dir, name) = split_path(path);
+        remove_stale(&dir, &format!(".{name}.hymesh-"), ".tmp");
+        let tmp = dir.join(format!(".{name}.hymesh-{}.tmp", std::process::id()));
+        let f = fs::File::create(&tmp).map_err(|e| Error::io(path, e))?;
+        Ok(AtomicFile { path: path.to_path_buf(), tmp: Some(tmp), file: std::io::BufWriter::new(f) })
+    }
+
+    /// The file being written (buffered).
+    pub fn writer(&mut self) -> &mut impl Write {
+        &mut self.file
+    }
+
+    /// Appends bytes.
+    pub fn write_all(&mut self, bytes: &[u8]) -> Result<()> {
+        self.file.write_all(bytes).map_err(|e| Error::io(&self.path, e))
+    }
+
+    /// Flushes the temporary file to disk and renames it over the output. Nothing else writes
+    /// the output until this.
+    pub fn commit(mut self) -> Result<()> {
+        let res = self.file.flush().and_then(|_| match &self.tmp {
+            Some(tmp) => self.file.get_ref().sync_all().and_then(|_| fs::rename(tmp, &self.path)),
+            None => Ok(()),
+        });
+        res.map_err(|e| Error::io(&self.path, e))?;
+        self.tmp = None;
+        Ok(())
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if let Some(tmp) = &self.tmp {
+            let _ = fs::remove_file(tmp);
+        }
+    }
+}
+
+/// Refuses an output path that names a folder (which a rename would fail on half-way through a
+/// multi-file output).
+pub fn check_output(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(Error::bad_input(path, "is a folder, expected a file to write"));
+    }
+    Ok(())
+}
+
+fn split_path(path: &Path) -> (PathBuf, String) {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let res = (|| -> std::io::Result<()> {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    if let Err(e) = res {
-        let _ = fs::remove_file(&tmp);
-        return Err(Error::io(path, e));
+    (dir, path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+}
+
+/// Removes `PREFIX<pid>SUFFIX` entries of `dir` whose process is gone (Linux: no `/proc/<pid>`).
+fn remove_stale(dir: &Path, prefix: &str, suffix: &str) {
+    if !Path::new("/proc/self").exists() {
+        return;
     }
-    Ok(())
+    let Ok(entries) = fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let pid = name.strip_prefix(prefix).and_then(|r| r.strip_suffix(suffix)).and_then(|p| p.parse::<u32>().ok());
+        if pid.is_some_and(|p| p != std::process::id() && !Path::new(&format!("/proc/{p}")).exists()) {
+            let _ = fs::remove_dir_all(e.path()).or_else(|_| fs::remove_file(e.path()));
+        }
+    }
+}
+
+/// Writes `bytes` to `path` whole or not at all ([`AtomicFile`]).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes)?;
+    f.commit()
+}
+
+/// A PC2 file written a frame at a time (with its OBJ of frame 0 beside it, `path` with extension
+/// `.obj`), both committed together by [`Pc2Writer::finish`] and neither before.
+pub struct Pc2Writer {
+    pc2: AtomicFile,
+    obj: AtomicFile,
+    vertices: usize,
+    frames: usize,
+    written: usize,
+}
+
+impl Pc2Writer {
+    /// Starts `path` for `frames` frames of `vertices` vertices.
+    pub fn create(
+        path: &Path,
+        vertices: usize,
+        frames: usize,
+        start_frame: f32,
+        sample_rate: f32,
+    ) -> Result<Pc2Writer> {
+        let obj_path = path.with_extension("obj");
+        check_output(&obj_path)?;
+        let (Ok(v), Ok(n)) = (i32::try_from(vertices), i32::try_from(frames)) else {
+            return Err(Error::bad_input(path, "more vertices or frames than PC2 can hold (2^31)"));
+        };
+        let mut pc2 = AtomicFile::create(path)?;
+        let obj = AtomicFile::create(&obj_path)?;
+        let mut head = Vec::with_capacity(32);
+        head.extend_from_slice(PC2_MAGIC);
+        head.extend_from_slice(&1i32.to_le_bytes());
+        head.extend_from_slice(&v.to_le_bytes());
+        head.extend_from_slice(&start_frame.to_le_bytes());
+        head.extend_from_slice(&sample_rate.to_le_bytes());
+        head.extend_from_slice(&n.to_le_bytes());
+        pc2.write_all(&head)?;
+        Ok(Pc2Writer { pc2, obj, vertices, frames, written: 0 })
+    }
+
+    /// Appends the next frame; with frame 0 also writes the OBJ (its positions and `triangles`).
+    pub fn frame(&mut self, positions: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<()> {
+        if positions.len() != self.vertices || self.written >= self.frames {
+            return Err(Error::InvalidAnimation(format!(
+                "PC2 frame {} of {} vertices, expected {} frames of {}",
+                self.written,
+                positions.len(),
+                self.frames,
+                self.vertices
+            )));
+        }
+        if self.written == 0 {
+            self.obj.write_all(obj_text(positions, triangles).as_bytes())?;
+        }
+        let mut buf = Vec::with_capacity(positions.len() * 12);
+        for p in positions {
+            for c in p {
+                buf.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        self.written += 1;
+        self.pc2.write_all(&buf)
+    }
+
+    /// Commits both files once every frame is written.
+    pub fn finish(self) -> Result<()> {
+        if self.written != self.frames {
+            return Err(Error::InvalidAnimation(format!("PC2 of {} frames got {}", self.frames, self.written)));
+        }
+        self.pc2.commit()?;
+        self.obj.commit()
+    }
+}
+
+/// A folder of per-frame OBJ files (`frame_NNNN.obj`) written a frame at a time into a staging
+/// folder inside it and moved into place by [`ObjFolderWriter::finish`], so that a failure leaves
+/// the folder as it was.
+pub struct ObjFolderWriter {
+    dir: PathBuf,
+    stage: PathBuf,
+    digits: usize,
+    /// Frame numbers written, and those to remove (lost frames of a recovered stream).
+    written: Vec<usize>,
+    absent: Vec<usize>,
+    done: bool,
+}
+
+impl ObjFolderWriter {
+    /// Starts a folder for `frames` frames; refuses it if a frame's file name is taken by a folder.
+    pub fn create(dir: &Path, frames: usize) -> Result<ObjFolderWriter> {
+        fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        let digits = (frames.max(1) - 1).to_string().len().max(4);
+        let name = |i: usize| dir.join(format!("frame_{i:0digits$}.obj"));
+        // A directory under a frame's name would make the moves fail half-way.
+        if let Some(i) = (0..frames).find(|&i| name(i).is_dir()) {
+            return Err(Error::bad_input(name(i), "is a folder, where decode would write frame file"));
+        }
+        remove_stale(dir, ".hymesh-", ".tmp");
+        let stage = dir.join(format!(".hymesh-{}.tmp", std::process::id()));
+        let _ = fs::remove_dir_all(&stage);
+        fs::create_dir(&stage).map_err(|e| Error::io(&stage, e))?;
+        Ok(ObjFolderWriter {
+            dir: dir.to_path_buf(),
+            stage,
+            digits,
+            written: Vec::new(),
+            absent: Vec::new(),
+            done: false,
+        })
+    }
+
+    fn name(&self, i: usize) -> String {
+        format!("frame_{i:0digits$}.obj", digits = self.digits)
+    }
+
+    /// Writes frame `i` (`None`: a lost frame, which gets no file; an old file under its name is
+    /// removed at the end, so the folder never holds a stale file that looks like it).
+    pub fn frame(&mut self, i: usize, positions: Option<&[[f32; 3]]>, triangles: &[[u32; 3]]) -> Result<()> {
+        match positions {
+            Some(p) => {
+                let path = self.stage.join(self.name(i));
+                fs::write(&path, obj_text(p, triangles)).map_err(|e| Error::io(&path, e))?;
+                self.written.push(i);
+            }
+            None => self.absent.push(i),
+        }
+        Ok(())
+    }
+
+    /// Moves every written frame into the folder and removes the lost frames' old files.
+    pub fn finish(mut self) -> Result<()> {
+        for &i in &self.written {
+            let (from, to) = (self.stage.join(self.name(i)), self.dir.join(self.name(i)));
+            fs::rename(&from, &to).map_err(|e| Error::io(&to, e))?;
+        }
+        for &i in &self.absent {
+            let p = self.dir.join(self.name(i));
+            match fs::remove_file(&p) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(Error::io(&p, e)),
+                _ => {}
+            }
+        }
+        self.done = true;
+        let _ = fs::remove_dir_all(&self.stage);
+        Ok(())
+    }
+}
+
+impl Drop for ObjFolderWriter {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = fs::remove_dir_all(&self.stage);
+        }
+    }
 }
 
 /// Sort key for natural order: `frame_2` before `frame_10`.
@@ -318,22 +550,21 @@ pub fn read_animation(input: &Path, mesh: Option<&Path>) -> Result<Animation> {
     }
 }
 
-/// Writes frames as `path` (.pc2) plus the triangle list as OBJ beside it (frame 0's positions).
+/// Writes frames as `path` (.pc2) plus the triangle list as OBJ beside it (frame 0's positions),
+/// both or neither.
 pub fn write_pc2(path: &Path, anim: &Animation) -> Result<()> {
     let rate = anim.frame_rate.map_or(1.0, |r| 1.0 / r);
-    write_atomic(path, &pc2_bytes(&anim.frames, anim.start_frame.unwrap_or(0.0), rate))?;
-    write_atomic(&path.with_extension("obj"), obj_text(&anim.frames[0], &anim.triangles).as_bytes())
+    let mut w = Pc2Writer::create(path, anim.vertex_count(), anim.frames.len(), anim.start_frame.unwrap_or(0.0), rate)?;
+    for f in &anim.frames {
+        w.frame(f, &anim.triangles)?;
+    }
+    w.finish()
 }
 
-/// Writes every frame as `dir/frame_NNNN.obj`.
+/// Writes every frame as `dir/frame_NNNN.obj`, all or none.
 pub fn write_obj_folder(dir: &Path, anim: &Animation) -> Result<()> {
-    fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let digits = (anim.frames.len().max(1) - 1).to_string().len().max(4);
-    for (i, f) in anim.frames.iter().enumerate() {
-        let p = dir.join(format!("frame_{i:0digits$}.obj"));
-        write_atomic(&p, obj_text(f, &anim.triangles).as_bytes())?;
-    }
-    Ok(())
+    let frames: Vec<Option<Vec<[f32; 3]>>> = anim.frames.iter().cloned().map(Some).collect();
+    write_obj_frames(dir, &anim.triangles, &frames)
 }
 
 /// Writes the frames that are present as `dir/frame_NNNN.obj`, numbered by frame as
@@ -341,19 +572,11 @@ pub fn write_obj_folder(dir: &Path, anim: &Animation) -> Result<()> {
 /// file, and a `frame_NNNN.obj` already there under a lost frame's name is removed, so the folder
 /// never holds a stale file that looks like the lost frame.
 pub fn write_obj_frames(dir: &Path, triangles: &[[u32; 3]], frames: &[Option<Vec<[f32; 3]>>]) -> Result<()> {
-    fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let digits = (frames.len().max(1) - 1).to_string().len().max(4);
+    let mut w = ObjFolderWriter::create(dir, frames.len())?;
     for (i, f) in frames.iter().enumerate() {
-        let p = dir.join(format!("frame_{i:0digits$}.obj"));
-        match f {
-            Some(f) => write_atomic(&p, obj_text(f, triangles).as_bytes())?,
-            None => match fs::remove_file(&p) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(Error::io(&p, e)),
-                _ => {}
-            },
-        }
+        w.frame(i, f.as_deref(), triangles)?;
     }
-    Ok(())
+    w.finish()
 }
 
 #[cfg(test)]

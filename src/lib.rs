@@ -46,6 +46,7 @@ mod octree;
 mod predict;
 mod rangecoder;
 pub mod synthetic;
+mod verify;
 
 /// Helpers shared by the unit tests.
 #[cfg(test)]
@@ -64,10 +65,11 @@ pub(crate) mod test_rng {
 pub use animation::Animation;
 pub use backend::{Backend, CpuBackend, StageTimes};
 pub use container::{Damage, FrameEntry, FrameKind, Header, LostRange};
-pub use decoder::Decoder;
+pub use decoder::{DecodeOptions, Decoder, DEFAULT_MAX_MEMORY};
 pub use encoder::{Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameStats, Mode, StreamEncoder, Threshold};
 pub use error::{Error, Result};
 pub use lattice::{within, Lattice};
+pub use verify::{verify, DamageReport, ErrorReport, LostFrames, Sizes, VerifyReport};
 
 /// Picks the backend for `device`. `Auto` takes a hardware GPU when there is one and the CPU
 /// otherwise (a software adapter such as lavapipe is slower than the CPU path); it says which on stderr.

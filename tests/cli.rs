@@ -39,7 +39,7 @@ fn bundled_sample_round_trip() {
     assert!(v["max_error_over_bound"].as_f64().unwrap() <= 1.0);
     let info: serde_json::Value = serde_json::from_str(&run_ok(hymesh().arg("info").arg(&hym).arg("--json"))).unwrap();
     assert_eq!(info["vertices"], 290);
-    assert_eq!(info["format_version"], 8);
+    assert_eq!(info["format_version"], 9);
     assert_eq!(info["frames"], 22);
     assert_eq!(info["frame_list"].as_array().unwrap().len(), 22);
     // Decode to an OBJ folder and to PC2; both read back to the same frames.

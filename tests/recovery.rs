@@ -148,13 +148,11 @@ fn without_the_index_damage_loses_the_rest() {
     let d: Vec<String> = dec.damage().iter().map(|d| d.to_string()).collect();
     assert!(d.iter().any(|m| m.contains("index checksum")), "{d:?}");
     assert_eq!(recover(b.clone(), &reference), vec![]);
-    // With the index gone, a damaged length word cannot be stepped over: what follows it is read as
-    // frames of its own (lost, as their checksums fail) or not at all.
+    // With the index gone, a damaged length word is stepped over by the forward scan for the next
+    // key frame (its sync prefix and bound checksum), as it is with the index.
     b[spans[7].0] = 0xFF;
     b[spans[7].0 + 1] = 0xFF;
-    let lost = recover(b.clone(), &reference);
-    assert_eq!(lost.first().map(|r| r.start), Some(7), "{lost:?}");
-    assert!(lost.windows(2).all(|w| w[0].end == w[1].start) && lost.last().unwrap().end == FRAMES, "{lost:?}");
+    assert_eq!(recover(b.clone(), &reference), vec![7..10]);
     // A damaged payload still can.
     let mut b = bytes.clone();
     b[index_at + 5] ^= 0x01;
@@ -293,18 +291,16 @@ fn cli_decode_keep_going_and_verify() {
     let out = hymesh().arg("verify").arg(&bad).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     let s = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        s.contains("DAMAGED") && s.contains("lost frames 7-9") && s.contains("frames failing their checksums: 7"),
-        "{s}"
-    );
+    // A damaged length word: frame 7 cannot be placed (its checksum fails, and the frame after it
+    // does not follow it), so it is lost without a checksum of its own to report.
+    assert!(s.contains("DAMAGED") && s.contains("lost frames 7-9"), "{s}");
     let out = hymesh().arg("verify").arg(&bad).arg("--json").output().unwrap();
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["ok"], false);
     assert_eq!(j["intact_frames"], 17);
-    // Frame 7 fails its checksum; walking on from its damaged length may misplace frames 8 and 9
-    // too (whether they then fail their checksums or cannot be located depends on the bytes).
-    let fails: Vec<u64> = j["checksum_failures"].as_array().unwrap().iter().map(|x| x.as_u64().unwrap()).collect();
-    assert!(fails.first() == Some(&7) && fails.iter().all(|f| (7..10).contains(f)), "{fails:?}");
+    // Frames 7-9 are not placed (the scan resumes at key frame 10), so no located frame fails.
+    assert_eq!(j["checksum_failures"], serde_json::json!([]));
+    assert_eq!(j["lost_frames"][0]["count"], 3);
 
     // verify --original on the damaged stream: measured on the intact frames, still exit 1.
     let (base, tris) = grid(8, 6);

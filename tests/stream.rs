@@ -222,7 +222,7 @@ fn format_versions_read_and_refused() {
             }
         }
     }
-    // This build writes version 8, whose predictive frames are in three lanes from half a byte a
+    // This build writes version 9 (8 with checksums bound to their frames), whose predictive frames are in three lanes from half a byte a
     // vertex (at least 128 bytes; 1,024 before for every mesh): fox-walk's (290 vertices), encoded
     // again, are. Read as version 7 (one lane under 1,024 bytes), or as 6 or 5 (no sign-context
     // bit; 5 also another range coder), the same bytes are other decisions.
@@ -232,7 +232,7 @@ fn format_versions_read_and_refused() {
     o.device = Device::Cpu;
     let bytes = Encoder::new(o).encode(&anim).unwrap().bytes;
     let mut dec = Decoder::new(bytes.clone()).unwrap();
-    assert_eq!(dec.header().version, 8);
+    assert_eq!(dec.header().version, 9);
     let lanes_min = hymesh::internals::lanes_min(290);
     assert_eq!(lanes_min, 145);
     let predict: Vec<usize> =
@@ -240,13 +240,13 @@ fn format_versions_read_and_refused() {
     assert!(predict.len() > 10 && predict.iter().all(|&l| (lanes_min..1024).contains(&l)), "{predict:?}");
     let out = dec.decode_all().unwrap();
     assert!(common::max_error(&anim, &out.frames).0 <= dec.header().max_error);
-    for old in [5u16, 6, 7] {
+    for old in [5u16, 6, 7, 8] {
         let as_old = Decoder::new(with_version(&bytes, old)).and_then(|mut d| d.decode_all());
         assert!(as_old.map_or(true, |a| a.frames != out.frames), "read as version {old}");
     }
-    for v in [1u16, 2, 9, 0xFFFF] {
+    for v in [1u16, 2, 10, 0xFFFF] {
         let e = Decoder::new(with_version(&bytes, v)).err().unwrap().to_string();
-        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 8"), "{e}");
+        assert!(e.contains(&format!("format version {v}")) && e.contains("versions 3 to 9"), "{e}");
     }
 }
 
