@@ -941,19 +941,36 @@ enum UriError {
 }
 
 /// A buffer's bytes from its URI: a base64 `data:` URI, or a file relative to the glTF's folder.
+/// A relative URI must stay inside that folder (the glTF spec's relative references resolve
+/// against the asset's location): an absolute path, any scheme but `data:` or a `..` that climbs
+/// out of it is refused, so a file handed to hymesh cannot make it read others.
 fn load_uri(uri: &str, base: &Path) -> std::result::Result<Vec<u8>, UriError> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (_, payload) =
             rest.split_once(";base64,").ok_or_else(|| UriError::Other("only base64 data URIs are supported".into()))?;
         return base64_decode(payload).ok_or_else(|| UriError::Other("malformed base64 in its data URI".into()));
     }
-    let rel = if let Some(p) = uri.strip_prefix("file://").or_else(|| uri.strip_prefix("file:")) {
-        p.to_string()
-    } else if uri.contains("://") {
-        return Err(UriError::Other(format!("unsupported URI {uri:?} (only data: URIs and relative files)")));
-    } else {
-        percent_decode(uri).ok_or_else(|| UriError::Other(format!("malformed URI {uri:?}")))?
-    };
+    if uri.contains(':') {
+        return Err(UriError::Other(format!(
+            "unsupported URI {uri:?} (only data: URIs and files relative to the glTF's folder)"
+        )));
+    }
+    let rel = percent_decode(uri).ok_or_else(|| UriError::Other(format!("malformed URI {uri:?}")))?;
+    let rel = Path::new(&rel);
+    // Lexically inside the folder: no root, no prefix, and never more `..` than names before it.
+    let mut depth = 0i64;
+    for c in rel.components() {
+        match c {
+            std::path::Component::Normal(_) => depth += 1,
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => depth -= 1,
+            std::path::Component::RootDir | std::path::Component::Prefix(_) => depth = -1,
+        }
+        if depth < 0 {
+            return Err(UriError::Other(format!("URI {uri:?} points outside the glTF's folder")));
+        }
+    }
+    // (A symbolic link placed in the folder is followed: that is the user's own choice.)
     let p = base.join(rel);
     fs::read(&p).map_err(|e| UriError::Io(p, e))
 }

@@ -106,7 +106,9 @@ pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
 /// Internal pieces exposed for tests and fuzzing; not a stable API.
 #[doc(hidden)]
 pub mod internals {
-    pub use crate::container::{crc, parse, parse_tolerant, MAX_FRAMES, MAX_VERTICES};
+    pub use crate::container::{
+        bound_frame_crc, crc, parse, parse_tolerant, stream_tag, Writer, KEY_PREFIX_LEN, MAX_FRAMES, MAX_VERTICES,
+    };
     #[cfg(feature = "gpu")]
     pub use crate::gpu::{
         kernel_source, CheckParams, Chunk, DeltaParams, GpuBackend, GpuKernels, DELTA_CHECK_WGSL, FIT_ACCUMULATE_WGSL,
