@@ -380,6 +380,13 @@ impl GltfFile {
     fn open(path: &Path) -> Result<Self> {
         let bytes = fs::read(path).map_err(|e| Error::io(path, e))?;
         let bad = |m: String| Error::bad_input(path, m);
+        // The gltf crate subtracts the 12-byte GLB header from the stated length unchecked.
+        if bytes.starts_with(b"glTF") {
+            let stated = bytes.get(8..12).map(|b| u32::from_le_bytes(b.try_into().unwrap()));
+            if stated.is_none_or(|n| n < 12 || n as usize > bytes.len()) {
+                return Err(bad(format!("GLB header states {stated:?} bytes, the file has {}", bytes.len())));
+            }
+        }
         let gltf = Gltf::from_slice_without_validation(&bytes)
             .map_err(|e| bad(format!("not a valid glTF or GLB file: {e}")))?;
         check_document(&gltf.document).map_err(bad)?;
@@ -914,6 +921,16 @@ fn check_document(doc: &Document) -> std::result::Result<(), String> {
                         root.accessors.len()
                     ));
                 }
+            }
+        }
+    }
+    // Nor does it report a channel target path outside glTF's four, which `property()` unwraps.
+    for (a, anim) in root.animations.iter().enumerate() {
+        for (c, ch) in anim.channels.iter().enumerate() {
+            if !matches!(ch.target.path, Checked::Valid(_)) {
+                return Err(format!(
+                    "animation {a} channel {c}: target path is none of translation, rotation, scale, weights"
+                ));
             }
         }
     }
