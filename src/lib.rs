@@ -24,29 +24,17 @@
 // NaN-rejecting checks are written here.
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
-mod animation;
-mod backend;
-mod connectivity;
+mod api;
+mod coders;
+mod compute;
 mod container;
-mod decoder;
-mod delta;
-mod encoder;
-mod error;
-mod field;
-pub mod gltf;
-#[cfg(feature = "gpu")]
-mod gpu;
-mod intcoder;
-mod intra;
+mod entropy;
 pub mod io;
-pub mod kernels;
-mod lattice;
-pub mod metrics;
-mod octree;
-mod predict;
-mod rangecoder;
-pub mod synthetic;
-mod verify;
+mod mesh;
+
+pub use api::metrics;
+pub use compute::{kernels, synthetic};
+pub use io::gltf;
 
 /// Helpers shared by the unit tests.
 #[cfg(test)]
@@ -62,14 +50,16 @@ pub(crate) mod test_rng {
     }
 }
 
-pub use animation::Animation;
-pub use backend::{Backend, CpuBackend, StageTimes};
+pub use api::animation::Animation;
+pub use api::decoder::{DecodeOptions, Decoder, DEFAULT_MAX_MEMORY};
+pub use api::encoder::{
+    Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameStats, Mode, StreamEncoder, Threshold,
+};
+pub use api::error::{Error, Result};
+pub use api::verify::{verify, DamageReport, ErrorReport, LostFrames, Sizes, VerifyReport};
+pub use compute::backend::{Backend, CpuBackend, StageTimes};
 pub use container::{Damage, FrameEntry, FrameKind, Header, LostRange};
-pub use decoder::{DecodeOptions, Decoder, DEFAULT_MAX_MEMORY};
-pub use encoder::{Device, EncodeOptions, EncodeStats, Encoded, Encoder, FrameStats, Mode, StreamEncoder, Threshold};
-pub use error::{Error, Result};
-pub use lattice::{within, Lattice};
-pub use verify::{verify, DamageReport, ErrorReport, LostFrames, Sizes, VerifyReport};
+pub use mesh::lattice::{within, Lattice};
 
 /// Picks the backend for `device`. `Auto` takes a hardware GPU when there is one and the CPU
 /// otherwise (a software adapter such as lavapipe is slower than the CPU path); it says which on stderr.
@@ -77,9 +67,9 @@ pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
     match device {
         Device::Cpu => Ok(Box::new(CpuBackend::default())),
         #[cfg(feature = "gpu")]
-        Device::Gpu => Ok(Box::new(gpu::GpuBackend::new()?)),
+        Device::Gpu => Ok(Box::new(compute::gpu::GpuBackend::new()?)),
         #[cfg(feature = "gpu")]
-        Device::Auto => match gpu::GpuBackend::new() {
+        Device::Auto => match compute::gpu::GpuBackend::new() {
             Ok(g) if g.is_software() => {
                 eprintln!(
                     "hymesh: the only GPU adapter is a software one ({}); using the CPU path, which is faster (--device gpu forces it)",
@@ -106,16 +96,16 @@ pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
 /// Internal pieces exposed for tests and fuzzing; not a stable API.
 #[doc(hidden)]
 pub mod internals {
-    pub use crate::container::{
-        bound_frame_crc, crc, parse, parse_tolerant, stream_tag, Writer, KEY_PREFIX_LEN, MAX_FRAMES, MAX_VERTICES,
-    };
+    pub use crate::coders::octree::quantize_vectors;
+    pub use crate::coders::predict::{lanes_min, LANES_MIN, LANES_MIN_FLOOR};
     #[cfg(feature = "gpu")]
-    pub use crate::gpu::{
+    pub use crate::compute::gpu::{
         kernel_source, CheckParams, Chunk, DeltaParams, GpuBackend, GpuKernels, DELTA_CHECK_WGSL, FIT_ACCUMULATE_WGSL,
         OCTREE_CHECK_WGSL,
     };
-    pub use crate::intcoder::{IntModel, SmallTree};
-    pub use crate::octree::quantize_vectors;
-    pub use crate::predict::{lanes_min, LANES_MIN, LANES_MIN_FLOOR};
-    pub use crate::rangecoder::{BitIo, Prob, RangeDecoder, RangeEncoder};
+    pub use crate::container::{
+        bound_frame_crc, crc, parse, parse_tolerant, stream_tag, Writer, KEY_PREFIX_LEN, MAX_FRAMES, MAX_VERTICES,
+    };
+    pub use crate::entropy::intcoder::{IntModel, SmallTree};
+    pub use crate::entropy::rangecoder::{BitIo, Prob, RangeDecoder, RangeEncoder};
 }

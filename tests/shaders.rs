@@ -46,8 +46,9 @@ fn every_kernel_validates() {
             continue;
         }
         // Each kernel has a CPU twin of the same name.
-        let twin =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/kernels").join(name.replace(".wgsl", ".rs"));
+        let twin = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("src/compute/kernels")
+            .join(name.replace(".wgsl", ".rs"));
         assert!(twin.exists(), "{name} has no CPU twin {}", twin.display());
         validate(&name, &std::fs::read_to_string(&p).unwrap());
         seen += 1;

@@ -5,9 +5,9 @@
 //! reconstruction meets the bound for every vertex (`delta_check`), and coded with adaptive
 //! arithmetic coding (one adaptive bit tree per axis and bit depth).
 
-use crate::intcoder::{BitTree, IntModel};
-use crate::kernels::delta_check::{delta_quantize, delta_step};
-use crate::rangecoder::BitIo;
+use crate::compute::kernels::delta_check::{delta_quantize, delta_step};
+use crate::entropy::intcoder::{BitTree, IntModel};
+use crate::entropy::rangecoder::BitIo;
 
 /// The per-frame parameters of a delta frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -3,8 +3,8 @@
 //!
 //! Parsing never panics and never trusts a size field before checking it against the bytes present.
 
-use crate::encoder::Mode;
-use crate::error::{Error, Result};
+use crate::api::encoder::Mode;
+use crate::api::error::{Error, Result};
 
 /// First 8 bytes of every `.hym` file.
 pub const MAGIC: [u8; 8] = [0x89, b'H', b'Y', b'M', b'\r', b'\n', 0x1A, b'\n'];

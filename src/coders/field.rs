@@ -4,12 +4,12 @@
 //! exact integers. It carries the smooth, large-scale part of the motion (rotations, bends), so the
 //! neighbour-based prediction only has to carry what is local.
 
-use crate::intcoder::IntModel;
+use crate::coders::octree::{root_cell, MAX_VECTOR};
 #[cfg(test)]
-use crate::kernels::trilerp;
-use crate::kernels::{local_coords, CellEdges, CellGeom, FRAC_ONE};
-use crate::octree::{root_cell, MAX_VECTOR};
-use crate::rangecoder::BitIo;
+use crate::compute::kernels::trilerp;
+use crate::compute::kernels::{local_coords, CellEdges, CellGeom, FRAC_ONE};
+use crate::entropy::intcoder::IntModel;
+use crate::entropy::rangecoder::BitIo;
 
 /// Largest field level; part of the format (level 0: no field).
 pub const MAX_LEVEL: u32 = 3;
@@ -102,7 +102,7 @@ impl Field {
         out.clear();
         out.reserve(ps.len());
         #[cfg(target_arch = "x86_64")]
-        if crate::kernels::sse41() {
+        if crate::compute::kernels::sse41() {
             // SAFETY: the CPU has the feature the function is compiled for.
             unsafe { self.motion_all_sse41(ps, out) };
             return;
@@ -306,12 +306,12 @@ mod tests {
                 // The batch form, in SSE4.1 where the CPU has it and portable, gives the same vectors.
                 let one: Vec<[i32; 3]> = prev.iter().map(|&p| f.motion(p)).collect();
                 for portable in [false, true] {
-                    crate::kernels::set_portable(portable);
+                    crate::compute::kernels::set_portable(portable);
                     let mut all = Vec::new();
                     f.motion_all(&prev, &mut all);
                     assert_eq!(all, one, "level {level} scale {scale} portable {portable}");
                 }
-                crate::kernels::set_portable(false);
+                crate::compute::kernels::set_portable(false);
             }
         }
     }

@@ -1,7 +1,7 @@
 //! Generated animations for benchmarks and tests: a finely subdivided surface under a smooth
 //! deformation, of any size; and crowded triangle lists that stress the connectivity coder.
 
-use crate::animation::Animation;
+use crate::api::animation::Animation;
 
 /// A closed, finely subdivided tube (a cylinder of `rings x segments` vertices, about
 /// `vertices` in all) that bends, twists and carries a travelling wave over `frames` frames.

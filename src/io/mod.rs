@@ -5,12 +5,14 @@
 //! face (and drops unused ones), which would break the vertex correspondence with a PC2 cache, whose
 //! points are in the OBJ's `v` order. `tests/io.rs` cross-checks this reader against tobj.
 
+pub mod gltf;
+
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::animation::Animation;
-use crate::error::{Error, Result};
+use crate::api::animation::Animation;
+use crate::api::error::{Error, Result};
 
 const PC2_MAGIC: &[u8; 12] = b"POINTCACHE2\0";
 
@@ -541,8 +543,8 @@ pub fn read_animation(input: &Path, mesh: Option<&Path>) -> Result<Animation> {
             let m = read_obj(input)?;
             Ok(Animation { triangles: m.triangles, frames: vec![m.positions], frame_rate: None, start_frame: None })
         }
-        // glTF / GLB: animation 0 (or the rest pose) at the default frame rate; see `crate::gltf`.
-        "gltf" | "glb" => crate::gltf::read_gltf(input, None, crate::gltf::DEFAULT_FPS),
+        // glTF / GLB: animation 0 (or the rest pose) at the default frame rate; see `crate::io::gltf`.
+        "gltf" | "glb" => crate::io::gltf::read_gltf(input, None, crate::io::gltf::DEFAULT_FPS),
         _ => Err(Error::bad_input(
             input,
             "unknown input type: expected a .pc2 file, an .obj file, a .gltf / .glb file or a folder of .obj files",

@@ -1,6 +1,6 @@
 //! Error measures between an original animation and its decoded version.
 
-use crate::animation::Animation;
+use crate::api::animation::Animation;
 
 /// Distortion of a decoded animation against its original.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]

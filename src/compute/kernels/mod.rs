@@ -95,7 +95,7 @@ impl CellEdges {
     }
 }
 
-/// Whether the SSE4.1 copies of the per-vertex loops run ([`crate::field::Field::motion_all`],
+/// Whether the SSE4.1 copies of the per-vertex loops run ([`crate::coders::field::Field::motion_all`],
 /// predictor 3's loop): the CPU has SSE4.1. They give the same integers as the portable ones, which
 /// the unit tests check by switching them off ([`portable`]). Elsewhere than on x86-64 only the
 /// portable copies exist.

@@ -13,12 +13,12 @@
 //! and, where the encoder finds it pays, each sign in the context of the previous vertex's sign
 //! (format 7: residual signs follow each other).
 
-use crate::animation::Adjacency;
+use crate::coders::field::{code_field, FieldEnc, FieldModels};
 use crate::container::{put_varint, read_varint, VarintError};
-use crate::field::{code_field, FieldEnc, FieldModels};
-use crate::intcoder::IntModel;
-use crate::lattice::{round_div, within};
-use crate::rangecoder::{BitIo, Prob, RangeDecoderOf, RangeEncoder};
+use crate::entropy::intcoder::IntModel;
+use crate::entropy::rangecoder::{BitIo, Prob, RangeDecoderOf, RangeEncoder};
+use crate::mesh::adjacency::Adjacency;
+use crate::mesh::lattice::{round_div, within};
 
 /// Number of predictors; part of the format.
 pub const PREDICTORS: u32 = 4;
@@ -56,7 +56,7 @@ impl PredictModels {
 /// vertex the first copy (`u32::MAX`: none). Encoder: pass the snapped originals.
 pub fn code_twins<B: BitIo>(io: &mut B, key: &[[i32; 3]], orig: Option<&[[i32; 3]]>) -> Vec<u32> {
     let mut first = FirstAt::new(key);
-    let mut flag = crate::rangecoder::Prob::default();
+    let mut flag = crate::entropy::rangecoder::Prob::default();
     (0..key.len())
         .map(|v| {
             let f = first.first(v);
@@ -296,8 +296,8 @@ fn code_predict<L: Lanes>(
     if predictor >= PREDICTORS {
         return Err(format!("unknown predictor {predictor}"));
     }
-    let level = io.bits(enc.as_ref().map_or(0, |e| e.field), crate::field::LEVEL_BITS);
-    if level > crate::field::MAX_LEVEL {
+    let level = io.bits(enc.as_ref().map_or(0, |e| e.field), crate::coders::field::LEVEL_BITS);
+    if level > crate::coders::field::MAX_LEVEL {
         return Err(format!("unknown field level {level}"));
     }
     // Version 7 on: one bit, sign contexts (an encoder always writes it).
@@ -643,7 +643,7 @@ struct Frame<'a, 'e> {
     adj: &'a Adjacency,
     /// Per vertex its first copy (`u32::MAX`: none), or empty.
     twin: &'a [u32],
-    /// Per vertex the motion field's vector (frames with a field; [`crate::field::Field::motion`]).
+    /// Per vertex the motion field's vector (frames with a field; [`crate::coders::field::Field::motion`]).
     motion: &'a [[i32; 3]],
     /// Per vertex `prev - prev2` (velocity modes only), then a zero entry.
     vel: &'a [[i32; 3]],
@@ -666,7 +666,7 @@ impl<'a, 'e> Frame<'a, 'e> {
     /// The copy of [`Frame::run`] for a base and, `SIGNS`, a sign mode.
     fn run_for<L: Lanes, const SIGNS: bool>(vel: Velocity, field: bool) -> Run<'a, 'e, L> {
         #[cfg(target_arch = "x86_64")]
-        if vel == Velocity::Smooth && crate::kernels::sse41() {
+        if vel == Velocity::Smooth && crate::compute::kernels::sse41() {
             return if field { Frame::run_sse41::<L, 2, true, SIGNS> } else { Frame::run_sse41::<L, 2, false, SIGNS> };
         }
         match (vel, field) {
@@ -893,12 +893,15 @@ mod tests {
     /// same.
     #[test]
     fn encoder_shortcuts_do_not_change_the_payload() {
-        let (rings, segments) = crate::synthetic::tube_shape(1500);
-        let tri = crate::synthetic::tube_triangles(rings, segments);
+        let (rings, segments) = crate::compute::synthetic::tube_shape(1500);
+        let tri = crate::compute::synthetic::tube_triangles(rings, segments);
         let n = rings * segments;
         let adj = Adjacency::new(n, &tri);
         let snap = |t: f32| -> Vec<[i32; 3]> {
-            crate::synthetic::tube_frame(rings, segments, t).iter().map(|p| p.map(|x| (x * 4000.0) as i32)).collect()
+            crate::compute::synthetic::tube_frame(rings, segments, t)
+                .iter()
+                .map(|p| p.map(|x| (x * 4000.0) as i32))
+                .collect()
         };
         let (prev2, prev) = (snap(0.0), snap(0.1));
         let mut rnd = crate::test_rng::lcg(7);
@@ -913,7 +916,7 @@ mod tests {
             for ((predictor, field), signs) in
                 [(1, 0), (3, 0), (3, 2), (2, 3)].into_iter().zip([false, true, false, true])
             {
-                let fit = (field > 0).then(|| crate::field::fit(&prev, &orig, field));
+                let fit = (field > 0).then(|| crate::coders::field::fit(&prev, &orig, field));
                 let code = |hint: LaneHint, given: bool| {
                     let e = PredictEnc {
                         orig: &orig,
@@ -936,12 +939,12 @@ mod tests {
                 assert_eq!(code(LaneHint::One, true), plain, "given fit, {what}");
                 assert_eq!(code(LaneHint::Both, true), plain, "both, {what}");
                 // The portable copies of the loops (where this CPU runs SSE4.1 ones) code the same.
-                crate::kernels::set_portable(true);
+                crate::compute::kernels::set_portable(true);
                 assert_eq!(code(LaneHint::Both, false), plain, "portable, {what}");
                 // The decoder reconstructs what the encoder did, and its models end the same, in
                 // either copy.
                 for portable in [true, false] {
-                    crate::kernels::set_portable(portable);
+                    crate::compute::kernels::set_portable(portable);
                     let mut m = PredictModels::default();
                     let mut scratch = PredictScratch::default();
                     let dec = decode_predict::<true>(

@@ -9,10 +9,10 @@
 //! prediction was used. A vertex at exactly the position of an earlier one (a copy split by a normal
 //! or UV seam) is coded as a copy: one flag and the distance back to the latest such vertex.
 
-use crate::animation::Adjacency;
-use crate::intcoder::IntModel;
-use crate::lattice::round_div;
-use crate::rangecoder::BitIo;
+use crate::entropy::intcoder::IntModel;
+use crate::entropy::rangecoder::BitIo;
+use crate::mesh::adjacency::Adjacency;
+use crate::mesh::lattice::round_div;
 
 /// Adaptive contexts of the intra coder: by axis, and by the prediction (none, neighbour mean,
 /// parallelograms).
@@ -20,7 +20,7 @@ use crate::rangecoder::BitIo;
 pub struct IntraModels {
     resid: [[IntModel; 3]; 3],
     /// "A copy of an earlier vertex", by whether the vertex before was one.
-    copy: [crate::rangecoder::Prob; 2],
+    copy: [crate::entropy::rangecoder::Prob; 2],
     /// How far back the copied vertex is, minus one.
     back: IntModel,
 }
@@ -60,7 +60,7 @@ pub fn code_intra<B: BitIo>(
     if predictor >= INTRA_PREDICTORS {
         return Err(format!("unknown key-frame predictor {predictor}"));
     }
-    let limit = (crate::lattice::MAX_COORD * 2 / step as i64) as i32;
+    let limit = (crate::mesh::lattice::MAX_COORD * 2 / step as i64) as i32;
     let mut q = vec![[0i32; 3]; vertex_count];
     // Encoder: the latest vertex at each snapped position.
     let mut latest: std::collections::HashMap<[i32; 3], usize> = std::collections::HashMap::new();

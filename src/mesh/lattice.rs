@@ -12,7 +12,7 @@
 //! `|out - x| <= |out - (origin + P u)| + |P - O| u + |origin + O u - x|`
 //! `          <= sqrt(3)/2 ulp32 + sqrt(r2) u + sqrt(3)/2 u (1 + 1e-9) <= T`.
 
-use crate::error::{Error, Result};
+use crate::api::error::{Error, Result};
 
 /// Lattice units per threshold `T`. Part of the format (through the stored `unit`).
 pub const UNITS_PER_T: f64 = 32.0;

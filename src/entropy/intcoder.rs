@@ -8,7 +8,7 @@
 //! Every function takes a [`BitIo`], so the encoder and the decoder run the same code: the encoder
 //! passes the value and gets it back, the decoder passes anything and gets the decoded value.
 
-use crate::rangecoder::{BitIo, Prob};
+use crate::entropy::rangecoder::{BitIo, Prob};
 
 /// Largest magnitude class; values up to `2^(MAX_CLASS+1) - 1` are representable. Part of the format.
 pub const MAX_CLASS: u32 = 30;
@@ -221,7 +221,7 @@ impl<const BITS: usize> SmallTree<BITS> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rangecoder::{RangeDecoder, RangeEncoder};
+    use crate::entropy::rangecoder::{RangeDecoder, RangeEncoder};
 
     #[test]
     fn integers_round_trip() {

@@ -12,12 +12,12 @@
 //! one split bit per non-empty cell above the depth limit. Cells are coded breadth first, children in
 //! octant order `x | y<<1 | z<<2`.
 
-use crate::backend::Backend;
-use crate::intcoder::IntModel;
-use crate::kernels::fit_accumulate::solve;
-use crate::kernels::{local_coords, CellEdges, CellGeom};
-use crate::lattice::round_div;
-use crate::rangecoder::{BitIo, Prob};
+use crate::compute::backend::Backend;
+use crate::compute::kernels::fit_accumulate::solve;
+use crate::compute::kernels::{local_coords, CellEdges, CellGeom};
+use crate::entropy::intcoder::IntModel;
+use crate::entropy::rangecoder::{BitIo, Prob};
+use crate::mesh::lattice::round_div;
 
 /// Largest corner-vector magnitude in lattice units (keeps the integer interpolation exact).
 pub const MAX_VECTOR: i32 = 1 << 22;

@@ -8,18 +8,19 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use crate::animation::{frame_bounds, largest_extent, Adjacency, Animation};
-use crate::backend::{Backend, CpuBackend, StageTimes};
-use crate::connectivity::{code_triangles, NearWalk};
+use crate::api::animation::{frame_bounds, largest_extent, Animation};
+use crate::api::error::{Error, Result};
+use crate::coders::connectivity::{code_triangles, NearWalk};
+use crate::coders::delta::{choose_depth, code_delta, delta_range, DeltaModels, DeltaParams};
+use crate::coders::field::{fit as field_fit, MAX_LEVEL as FIELD_LEVELS};
+use crate::coders::intra::{code_intra, intra_quantize, IntraEnc, IntraModels, INTRA_PREDICTORS};
+use crate::coders::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
+use crate::coders::predict::{code_twins, encode_predict, LaneHint, PredictEnc, PredictModels, PredictScratch};
+use crate::compute::backend::{Backend, CpuBackend, StageTimes};
 use crate::container::{FrameKind, Header, Writer};
-use crate::delta::{choose_depth, code_delta, delta_range, DeltaModels, DeltaParams};
-use crate::error::{Error, Result};
-use crate::field::{fit as field_fit, MAX_LEVEL as FIELD_LEVELS};
-use crate::intra::{code_intra, intra_quantize, IntraEnc, IntraModels, INTRA_PREDICTORS};
-use crate::lattice::Lattice;
-use crate::octree::{code_octree, FitCache, OctreeEnc, OctreeModels, OctreeStats};
-use crate::predict::{code_twins, encode_predict, LaneHint, PredictEnc, PredictModels, PredictScratch};
-use crate::rangecoder::RangeEncoder;
+use crate::entropy::rangecoder::RangeEncoder;
+use crate::mesh::adjacency::Adjacency;
+use crate::mesh::lattice::Lattice;
 
 /// The guaranteed maximum error, as users state it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -723,7 +724,7 @@ impl IntervalCoder {
                         (payload, rec, m, key)
                     };
                     // Which layouts to code first: from each candidate's last frame.
-                    let lanes_min = crate::predict::lanes_min(prev.len());
+                    let lanes_min = crate::coders::predict::lanes_min(prev.len());
                     let cands = (0..=FIELD_LEVELS)
                         .flat_map(|field| ps.iter().map(move |&p| (p + 4 * field) as usize))
                         .collect::<Vec<_>>()
@@ -825,7 +826,7 @@ impl IntervalCoder {
                 }
             }
         };
-        debug_assert!(frame.rec.iter().zip(orig).all(|(p, o)| crate::lattice::within(*p, *o, ctx.lattice.r2)));
+        debug_assert!(frame.rec.iter().zip(orig).all(|(p, o)| crate::mesh::lattice::within(*p, *o, ctx.lattice.r2)));
         let rec = if self.keep { frame.rec.clone() } else { Vec::new() };
         let CodedFrame { kind, payload, stats, rec: r } = frame;
         self.prev2 = self.prev.replace(r);

@@ -10,16 +10,16 @@ use std::time::Instant;
 
 use wgpu::util::DeviceExt;
 
-use crate::backend::{Backend, StageTimes};
-use crate::error::{Error, Result};
-use crate::kernels::fit_accumulate::SUMS;
-use crate::kernels::CellGeom;
+use crate::api::error::{Error, Result};
+use crate::compute::backend::{Backend, StageTimes};
+use crate::compute::kernels::fit_accumulate::SUMS;
+use crate::compute::kernels::CellGeom;
 
 /// Shader sources: `common.wgsl` prepended to each kernel.
-pub const COMMON_WGSL: &str = include_str!("../shaders/common.wgsl");
-pub const FIT_ACCUMULATE_WGSL: &str = include_str!("../shaders/fit_accumulate.wgsl");
-pub const OCTREE_CHECK_WGSL: &str = include_str!("../shaders/octree_check.wgsl");
-pub const DELTA_CHECK_WGSL: &str = include_str!("../shaders/delta_check.wgsl");
+pub const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
+pub const FIT_ACCUMULATE_WGSL: &str = include_str!("../../shaders/fit_accumulate.wgsl");
+pub const OCTREE_CHECK_WGSL: &str = include_str!("../../shaders/octree_check.wgsl");
+pub const DELTA_CHECK_WGSL: &str = include_str!("../../shaders/delta_check.wgsl");
 
 /// The full source of one kernel as compiled.
 pub fn kernel_source(kernel: &str) -> String {

@@ -5,7 +5,7 @@
 //! the lattice); a vertex fails candidate `q` if its dequantized delta misses the bound. Returns the
 //! bit mask of failing candidates `q` in `0..32`.
 
-use crate::lattice::within;
+use crate::mesh::lattice::within;
 
 /// The step of one axis at bit depth `q`.
 #[inline]

@@ -3,16 +3,17 @@
 
 use std::path::Path;
 
-use crate::animation::{Adjacency, Animation};
-use crate::connectivity::{code_triangles, NearWalk};
+use crate::api::animation::Animation;
+use crate::api::error::{Error, Result};
+use crate::coders::connectivity::{code_triangles, NearWalk};
+use crate::coders::delta::{code_delta, DeltaModels};
+use crate::coders::intra::{code_intra, IntraModels};
+use crate::coders::octree::{code_octree, OctreeModels};
+use crate::coders::predict::{code_twins, decode_predict, lanes_min, PredictModels, PredictScratch, LANES_MIN};
 use crate::container::{self, crc, Damage, FrameEntry, FrameKind, Header, LanesRule, Layout, LostRange, Recovery};
-use crate::delta::{code_delta, DeltaModels};
-use crate::error::{Error, Result};
-use crate::intra::{code_intra, IntraModels};
-use crate::lattice::Lattice;
-use crate::octree::{code_octree, OctreeModels};
-use crate::predict::{code_twins, decode_predict, lanes_min, PredictModels, PredictScratch, LANES_MIN};
-use crate::rangecoder::{RangeDecoder, RangeDecoder32, RangeDecoderOf};
+use crate::entropy::rangecoder::{RangeDecoder, RangeDecoder32, RangeDecoderOf};
+use crate::mesh::adjacency::Adjacency;
+use crate::mesh::lattice::Lattice;
 
 struct State {
     next: usize,

@@ -3,11 +3,11 @@
 
 use std::time::Instant;
 
-use crate::animation::Animation;
+use crate::api::animation::Animation;
+use crate::api::decoder::Decoder;
+use crate::api::error::{Error, Result};
+use crate::api::metrics::ErrorAccumulator;
 use crate::container::LostRange;
-use crate::decoder::Decoder;
-use crate::error::{Error, Result};
-use crate::metrics::ErrorAccumulator;
 
 /// A stream's size against the raw float32 positions it stands for.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]

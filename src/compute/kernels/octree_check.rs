@@ -5,7 +5,7 @@
 //! tested against the guarantee's integer predicate. A cell fails if any of its vertices fails.
 
 use super::{local_coords, trilerp, CellGeom};
-use crate::lattice::within;
+use crate::mesh::lattice::within;
 
 /// Predicts every vertex of `cell` into `pred[start..start+len]` (in `order`'s arrangement) and
 /// returns whether all of them meet the bound.

@@ -15,8 +15,8 @@
 
 use std::collections::HashMap;
 
-use crate::intcoder::{IntModel, SmallTree};
-use crate::rangecoder::{BitIo, Prob};
+use crate::entropy::intcoder::{IntModel, SmallTree};
+use crate::entropy::rangecoder::{BitIo, Prob};
 
 /// Entries of the recently-used vertex list. Part of the format.
 const VERTS: usize = 32;
@@ -835,7 +835,7 @@ pub fn code_triangles<B: BitIo>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rangecoder::{RangeDecoder, RangeEncoder};
+    use crate::entropy::rangecoder::{RangeDecoder, RangeEncoder};
 
     thread_local! {
         /// Nodes walked over the open edges' lists (this thread).
@@ -964,7 +964,7 @@ mod tests {
         // Walking a crowded vertex's whole list on every triangle is quadratic: twice the
         // triangles, four times the steps. Linear work doubles, at a few hundred steps a triangle.
         let steps = |n| -> Vec<(&str, u64)> {
-            crate::synthetic::crowded_triangles(n)
+            crate::compute::synthetic::crowded_triangles(n)
                 .into_iter()
                 .map(|(name, tris, v)| {
                     let before = STEPS.with(|c| c.get());
@@ -999,7 +999,7 @@ mod tests {
             tris
         );
         // Repeated triangles walk every open edge at their ends: refused past the budget.
-        let (_, rep, _) = crate::synthetic::crowded_triangles(6000).pop().unwrap();
+        let (_, rep, _) = crate::compute::synthetic::crowded_triangles(6000).pop().unwrap();
         let e = code_triangles(&mut RangeEncoder::new(), rep.len(), 4, Some(&rep), NearWalk::Uncapped).unwrap_err();
         assert!(e.contains("quadratic work"), "{e}");
     }

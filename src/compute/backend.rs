@@ -5,10 +5,10 @@
 
 use rayon::prelude::*;
 
-use crate::kernels::delta_check::delta_check;
-use crate::kernels::fit_accumulate::{fit_accumulate, SUMS};
-use crate::kernels::octree_check::octree_check;
-use crate::kernels::CellGeom;
+use crate::compute::kernels::delta_check::delta_check;
+use crate::compute::kernels::fit_accumulate::{fit_accumulate, SUMS};
+use crate::compute::kernels::octree_check::octree_check;
+use crate::compute::kernels::CellGeom;
 
 /// Time spent per stage, for benchmarks.
 #[derive(Clone, Copy, Debug, Default)]
