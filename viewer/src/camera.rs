@@ -10,6 +10,14 @@ pub const MAX_PITCH: f32 = 1.55;
 /// Radians of orbit per point of mouse drag.
 pub const ORBIT_PER_POINT: f32 = 0.008;
 
+/// The standard views: looking along -Z (front), -X (side, from +X) and -Y (top, from above).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum View {
+    Front,
+    Side,
+    Top,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct OrbitCamera {
@@ -122,6 +130,72 @@ impl OrbitCamera {
         self.target = center.to_array();
         self.distance = r * 1.08 / half.sin();
     }
+
+    /// Turns to one of the standard views, keeping target and distance.
+    pub fn set_view(&mut self, view: View) {
+        *self = self.sanitized();
+        let (yaw, pitch) = match view {
+            View::Front => (0.0, 0.0),
+            View::Side => (std::f32::consts::FRAC_PI_2, 0.0),
+            View::Top => (0.0, MAX_PITCH),
+        };
+        self.yaw = yaw;
+        self.pitch = pitch;
+    }
+
+    /// Follow mode: moves the target by how far the followed point moved (`from` to `to`), so the
+    /// mesh stays where it is on screen while the user's orbit, pan and zoom are kept.
+    pub fn follow(&mut self, from: Vec3, to: Vec3) {
+        let d = to - from;
+        if d.is_finite() {
+            self.target = (Vec3::from(self.target) + d).to_array();
+        }
+    }
+
+    /// Projects `p` to the viewport `rect` (min, size) of aspect size.x / size.y: screen position and
+    /// depth, or `None` when behind the camera.
+    pub fn project(&self, p: Vec3, min: [f32; 2], size: [f32; 2]) -> Option<([f32; 2], f32)> {
+        let m = self.view_proj(size[0] / size[1].max(1.0));
+        let c = m * p.extend(1.0);
+        if c.w <= 0.0 {
+            return None;
+        }
+        let n = c.truncate() / c.w;
+        Some(([min[0] + (n.x + 1.0) * 0.5 * size[0], min[1] + (1.0 - n.y) * 0.5 * size[1]], n.z))
+    }
+}
+
+/// The vertex of `positions` drawn nearest to `pointer` within `radius` points (the front-most of
+/// equals), by `camera` in the viewport `min`, `size`.
+pub fn pick_vertex(
+    camera: &OrbitCamera,
+    positions: &[[f32; 3]],
+    pointer: [f32; 2],
+    min: [f32; 2],
+    size: [f32; 2],
+    radius: f32,
+) -> Option<usize> {
+    let m = camera.view_proj(size[0] / size[1].max(1.0));
+    let mut best: Option<(usize, f32, f32)> = None;
+    for (i, p) in positions.iter().enumerate() {
+        let c = m * Vec3::from(*p).extend(1.0);
+        if c.w <= 0.0 {
+            continue;
+        }
+        let n = c.truncate() / c.w;
+        let x = min[0] + (n.x + 1.0) * 0.5 * size[0];
+        let y = min[1] + (1.0 - n.y) * 0.5 * size[1];
+        let d2 = (x - pointer[0]).powi(2) + (y - pointer[1]).powi(2);
+        if d2 > radius * radius {
+            continue;
+        }
+        // Nearer the camera wins among vertices under the pointer: it is the one seen.
+        let better = best.is_none_or(|(_, bd, bz)| n.z < bz - 1e-4 || (n.z <= bz + 1e-4 && d2 < bd));
+        if better {
+            best = Some((i, d2, n.z));
+        }
+    }
+    best.map(|b| b.0)
 }
 
 #[cfg(test)]
@@ -205,6 +279,34 @@ mod tests {
         c.zoom(f32::NAN);
         c.zoom(-2.0);
         assert!((c.distance - 1.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn standard_views_and_follow() {
+        let mut c = OrbitCamera { yaw: 1.0, pitch: 0.5, distance: 4.0, ..Default::default() };
+        c.set_view(View::Front);
+        assert!((c.back() - Vec3::Z).length() < 1e-6);
+        c.set_view(View::Side);
+        assert!((c.back() - Vec3::X).length() < 1e-6);
+        c.set_view(View::Top);
+        assert!(c.back().y > 0.99);
+        assert_eq!(c.distance, 4.0);
+        let before = c.eye();
+        c.follow(Vec3::new(1.0, 1.0, 1.0), Vec3::new(3.0, 1.0, 0.0));
+        assert!((c.eye() - before - Vec3::new(2.0, 0.0, -1.0)).length() < 1e-5);
+    }
+
+    #[test]
+    fn picking_finds_the_vertex_under_the_pointer() {
+        let c = OrbitCamera { yaw: 0.0, pitch: 0.0, distance: 5.0, ..Default::default() };
+        // Two vertices on the view axis (the nearer one wins) and one to the right.
+        let pts = [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]];
+        let (min, size) = ([0.0, 0.0], [400.0, 400.0]);
+        assert_eq!(pick_vertex(&c, &pts, [200.0, 200.0], min, size, 6.0), Some(1));
+        let (right, _) = c.project(Vec3::X, min, size).unwrap();
+        assert!(right[0] > 250.0 && (right[1] - 200.0).abs() < 1e-3);
+        assert_eq!(pick_vertex(&c, &pts, right, min, size, 6.0), Some(2));
+        assert_eq!(pick_vertex(&c, &pts, [10.0, 10.0], min, size, 6.0), None);
     }
 
     #[test]

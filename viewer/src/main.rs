@@ -51,8 +51,8 @@ struct Args {
     /// Draw the wireframe overlay.
     #[arg(long)]
     wireframe: bool,
-    /// Highlight vertices above this fraction of T.
-    #[arg(long, value_name = "FRACTION")]
+    /// Highlight vertices above this fraction of T (0 to 1).
+    #[arg(long, value_name = "FRACTION", value_parser = parse_fraction)]
     highlight: Option<f32>,
     /// Colour map of the heatmap.
     #[arg(long, value_enum)]
@@ -74,8 +74,25 @@ struct Args {
     height: u32,
     /// Samples per pixel in the window (1 or 4); by default 4, or 1 on a software rasterizer
     /// (lavapipe, llvmpipe), where multisampling costs most of the frame.
-    #[arg(long)]
+    #[arg(long, value_parser = parse_msaa)]
     msaa: Option<u32>,
+}
+
+fn parse_fraction(s: &str) -> Result<f32, String> {
+    let v: f32 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is outside 0 to 1 (a fraction of T)"))
+    }
+}
+
+fn parse_msaa(s: &str) -> Result<u32, String> {
+    match s {
+        "1" => Ok(1),
+        "4" => Ok(4),
+        _ => Err(format!("`{s}`: samples per pixel are 1 or 4")),
+    }
 }
 
 fn main() -> ExitCode {
@@ -102,12 +119,10 @@ fn main() -> ExitCode {
         colormap: args.colormap.map(Into::into),
         // A screenshot run must not disturb the user's saved settings.
         no_persist: args.screenshot.is_some(),
-        msaa: match args.msaa {
-            Some(n) if n >= 4 => 4,
-            Some(_) => 1,
-            None => auto_msaa(),
-        },
+        msaa: args.msaa.unwrap_or_else(auto_msaa),
+        failure: Default::default(),
     };
+    let failure = std::sync::Arc::clone(&launch.failure);
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("hymesh viewer")
@@ -121,6 +136,8 @@ fn main() -> ExitCode {
     };
     let r = eframe::run_native("hymesh-viewer", options, Box::new(move |cc| Ok(Box::new(ViewerApp::new(cc, launch)))));
     match r {
+        // The failure was printed when it happened.
+        Ok(()) if failure.lock().unwrap_or_else(|e| e.into_inner()).is_some() => ExitCode::FAILURE,
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("hymesh-viewer: {e}");
@@ -142,9 +159,13 @@ fn auto_msaa() -> u32 {
 /// `--render`: decode the frame, colour it, render it offscreen, save it.
 fn render_headless(args: &Args, out: &std::path::Path) -> Result<(), String> {
     let path = args.stream.as_ref().ok_or("--render needs a stream")?;
-    let mut dec = hymesh::Decoder::open(path).map_err(|e| e.to_string())?;
+    // The decoder's error for a missing file already names it.
+    let mut dec = hymesh::Decoder::open(path).map_err(|e| format!("cannot open: {e}"))?;
     let info = StreamInfo::from_decoder(&dec, Some(path.clone()));
-    let f = args.frame.unwrap_or(0).min(info.frame_count() - 1);
+    let f = args.frame.unwrap_or(0);
+    if f >= info.frame_count() {
+        return Err(format!("--frame {f}: the stream has frames 0 to {}", info.frame_count() - 1));
+    }
     let positions = dec.decode_frame(f).map_err(|e| e.to_string())?;
     let normals = hymesh_viewer::mesh::vertex_normals(&positions, &info.triangles);
     let frame =

@@ -7,7 +7,8 @@ struct Uniforms {
     // xyz: direction towards the light
     light_dir: vec4<f32>,
     wire_color: vec4<f32>,
-    // x: 1 when the target is an sRGB format (output must be linear), y: wireframe depth pull
+    // x: 1 when the target is an sRGB format (output must be linear), y: wireframe depth pull,
+    // z: 1 for flat shading
     params: vec4<f32>,
     // The view's background, already encoded for the target format.
     background: vec4<f32>,
@@ -50,6 +51,10 @@ fn finish(c: vec3<f32>) -> vec4<f32> {
 fn fs_mesh(in: VsOut) -> @location(0) vec4<f32> {
     let v = normalize(u.eye.xyz - in.world);
     var n = in.normal;
+    if (u.params.z > 0.5) {
+        // Flat: the triangle's own normal, from how the position changes across the screen.
+        n = cross(dpdx(in.world), dpdy(in.world));
+    }
     let len = length(n);
     if (len > 1e-8) {
         n = n / len;

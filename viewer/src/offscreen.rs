@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use crate::renderer::{MeshRenderer, SceneFrame, ViewParams, BACKGROUND, DEPTH_FORMAT};
+use crate::renderer::{MeshRenderer, SceneFrame, ViewParams, BACKGROUND, DEPTH_FORMAT, GHOST_COLOR, SLOT_ORIGINAL};
 
 /// Colour format of offscreen targets; the window's surface is non-sRGB 8-bit too.
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -67,9 +67,26 @@ impl Image {
 
 /// Renders `scene` seen through `view` into a `width` × `height` image on the view's background.
 pub fn render(h: &Headless, scene: &SceneFrame, view: &ViewParams, width: u32, height: u32) -> Image {
+    render_with_ghost(h, scene, None, view, width, height)
+}
+
+/// [`render`], with `ghost`'s edges drawn over the scene in [`GHOST_COLOR`] as the window's ghost
+/// comparison draws the original over the decoded mesh.
+pub fn render_with_ghost(
+    h: &Headless,
+    scene: &SceneFrame,
+    ghost: Option<&SceneFrame>,
+    view: &ViewParams,
+    width: u32,
+    height: u32,
+) -> Image {
     let (device, queue) = (&h.device, &h.queue);
     let mut renderer = MeshRenderer::new(device, COLOR_FORMAT, SAMPLES);
     renderer.prepare(device, queue, scene, view);
+    if let Some(g) = ghost {
+        let v = ViewParams { wireframe: false, ..*view };
+        renderer.prepare_slot(device, queue, SLOT_ORIGINAL, g, &v, GHOST_COLOR);
+    }
     let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
     let tex = |label, format, samples, usage| {
         device.create_texture(&wgpu::TextureDescriptor {
@@ -118,6 +135,9 @@ pub fn render(h: &Headless, scene: &SceneFrame, view: &ViewParams, width: u32, h
             multiview_mask: None,
         });
         renderer.paint(&mut pass);
+        if ghost.is_some() {
+            renderer.paint_lines(&mut pass, SLOT_ORIGINAL);
+        }
     }
     let row = width * 4;
     let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;

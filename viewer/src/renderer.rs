@@ -15,6 +15,8 @@ pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 pub const BACKGROUND: [u8; 3] = [38, 40, 46];
 /// Wireframe colour (sRGB) and opacity.
 pub const WIRE_COLOR: [f32; 4] = [0.05, 0.05, 0.07, 0.55];
+/// Colour (sRGB) and opacity of the ghost overlay: the original's edges drawn over the decoded mesh.
+pub const GHOST_COLOR: [f32; 4] = [0.2, 0.95, 1.0, 0.7];
 /// How far (in clip-space depth per w) wireframe lines are pulled towards the camera.
 pub const WIRE_DEPTH_PULL: f32 = 3e-5;
 
@@ -41,6 +43,9 @@ pub struct ViewParams {
     /// Direction towards the light.
     pub light_dir: Vec3,
     pub wireframe: bool,
+    /// Flat shading: one normal per triangle (from the screen-space derivatives of the position)
+    /// instead of the interpolated vertex normals.
+    pub flat: bool,
 }
 
 impl ViewParams {
@@ -49,7 +54,7 @@ impl ViewParams {
     pub fn from_camera(camera: &crate::camera::OrbitCamera, aspect: f32, wireframe: bool) -> ViewParams {
         let (right, up) = camera.right_up();
         let light_dir = (camera.back() * 0.85 + up * 0.4 - right * 0.25).normalize();
-        ViewParams { view_proj: camera.view_proj(aspect), eye: camera.eye(), light_dir, wireframe }
+        ViewParams { view_proj: camera.view_proj(aspect), eye: camera.eye(), light_dir, wireframe, flat: false }
     }
 }
 
@@ -78,16 +83,40 @@ struct GpuMesh {
     color_id: Option<u64>,
 }
 
+/// One mesh with its own uniforms: the decoded mesh, the original beside it (split view) or over
+/// it (ghost). Each paint callback of a frame draws its own slots, so they must not share buffers.
+struct Slot {
+    uniform_buf: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    mesh: Option<GpuMesh>,
+    wireframe: bool,
+}
+
 /// Pipelines and buffers of the 3D view.
 pub struct MeshRenderer {
     background_pipeline: wgpu::RenderPipeline,
     mesh_pipeline: wgpu::RenderPipeline,
     wire_pipeline: wgpu::RenderPipeline,
-    uniform_buf: wgpu::Buffer,
-    bind_group: wgpu::BindGroup,
+    bind_group_layout: wgpu::BindGroupLayout,
     srgb_target: bool,
-    mesh: Option<GpuMesh>,
-    wireframe: bool,
+    slots: Vec<Slot>,
+}
+
+/// Slots the window uses: the main view, and the original (split view's right half, or the ghost).
+pub const SLOT_MAIN: usize = 0;
+pub const SLOT_ORIGINAL: usize = 1;
+
+fn make_slot(device: &wgpu::Device, bgl: &wgpu::BindGroupLayout, srgb_target: bool) -> Slot {
+    // Until the first `prepare`, the uniforms hold only the background (all `paint_background` reads).
+    let initial = Uniforms { background: background_color(srgb_target), ..Zeroable::zeroed() };
+    let uniform_buf =
+        buffer(device, "hymesh-viewer uniforms", bytemuck::bytes_of(&initial), wgpu::BufferUsages::UNIFORM);
+    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("hymesh-viewer uniforms"),
+        layout: bgl,
+        entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniform_buf.as_entire_binding() }],
+    });
+    Slot { uniform_buf, bind_group, mesh: None, wireframe: false }
 }
 
 fn buffer(device: &wgpu::Device, label: &str, contents: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
@@ -143,15 +172,7 @@ impl MeshRenderer {
             }],
         });
         let srgb_target = color_format.is_srgb();
-        // Until the first `prepare`, the uniforms hold only the background (all `paint_background` reads).
-        let initial = Uniforms { background: background_color(srgb_target), ..Zeroable::zeroed() };
-        let uniform_buf =
-            buffer(device, "hymesh-viewer uniforms", bytemuck::bytes_of(&initial), wgpu::BufferUsages::UNIFORM);
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("hymesh-viewer uniforms"),
-            layout: &bgl,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniform_buf.as_entire_binding() }],
-        });
+        let slots = vec![make_slot(device, &bgl, srgb_target)];
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("hymesh-viewer"),
             bind_group_layouts: &[Some(&bgl)],
@@ -245,41 +266,57 @@ impl MeshRenderer {
             depth(false),
             Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
         );
-        MeshRenderer {
-            background_pipeline,
-            mesh_pipeline,
-            wire_pipeline,
-            uniform_buf,
-            bind_group,
-            srgb_target,
-            mesh: None,
-            wireframe: false,
+        MeshRenderer { background_pipeline, mesh_pipeline, wire_pipeline, bind_group_layout: bgl, srgb_target, slots }
+    }
+
+    /// Uploads the view and whatever of `scene` changed since the last call (slot [`SLOT_MAIN`]).
+    pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &SceneFrame, view: &ViewParams) {
+        self.prepare_slot(device, queue, SLOT_MAIN, scene, view, WIRE_COLOR);
+    }
+
+    /// Drops slot `slot`'s mesh (nothing is drawn there until the next prepare).
+    pub fn clear_slot(&mut self, slot: usize) {
+        if let Some(s) = self.slots.get_mut(slot) {
+            s.mesh = None;
         }
     }
 
-    /// Uploads the view and whatever of `scene` changed since the last call.
-    pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, scene: &SceneFrame, view: &ViewParams) {
+    /// [`MeshRenderer::prepare`] into slot `slot`, with lines of colour `wire_color`.
+    pub fn prepare_slot(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        slot: usize,
+        scene: &SceneFrame,
+        view: &ViewParams,
+        wire_color: [f32; 4],
+    ) {
+        while self.slots.len() <= slot {
+            self.slots.push(make_slot(device, &self.bind_group_layout, self.srgb_target));
+        }
+        let srgb_target = self.srgb_target;
+        let sl = &mut self.slots[slot];
         let u = Uniforms {
             view_proj: view.view_proj.to_cols_array_2d(),
             eye: view.eye.extend(1.0).to_array(),
             light_dir: view.light_dir.extend(0.0).to_array(),
-            wire_color: WIRE_COLOR,
-            params: [self.srgb_target as u32 as f32, WIRE_DEPTH_PULL, 0.0, 0.0],
-            background: background_color(self.srgb_target),
+            wire_color,
+            params: [srgb_target as u32 as f32, WIRE_DEPTH_PULL, view.flat as u32 as f32, 0.0],
+            background: background_color(srgb_target),
         };
-        queue.write_buffer(&self.uniform_buf, 0, bytemuck::bytes_of(&u));
-        self.wireframe = view.wireframe;
+        queue.write_buffer(&sl.uniform_buf, 0, bytemuck::bytes_of(&u));
+        sl.wireframe = view.wireframe;
 
         let v = scene.positions.len();
         let consistent = scene.normals.len() == v && scene.colors.len() == v;
         if !consistent {
-            self.mesh = None;
+            sl.mesh = None;
             return;
         }
-        let rebuild = self.mesh.as_ref().is_none_or(|m| m.mesh_id != scene.mesh_id || m.vertex_count != v);
+        let rebuild = sl.mesh.as_ref().is_none_or(|m| m.mesh_id != scene.mesh_id || m.vertex_count != v);
         if rebuild {
             let vb = wgpu::BufferUsages::VERTEX;
-            self.mesh = Some(GpuMesh {
+            sl.mesh = Some(GpuMesh {
                 mesh_id: scene.mesh_id,
                 index_buf: buffer(
                     device,
@@ -304,7 +341,7 @@ impl MeshRenderer {
             });
             return;
         }
-        let m = self.mesh.as_mut().expect("mesh present");
+        let m = sl.mesh.as_mut().expect("mesh present");
         if m.frame_id != Some(scene.frame_id) && v > 0 {
             queue.write_buffer(&m.position_buf, 0, bytemuck::cast_slice(&scene.positions));
             queue.write_buffer(&m.normal_buf, 0, bytemuck::cast_slice(&scene.normals));
@@ -319,25 +356,41 @@ impl MeshRenderer {
     /// Fills the viewport with [`BACKGROUND`]: a constant-colour triangle, far cheaper on a software
     /// rasterizer than an egui-filled rectangle (egui shades every pixel through a texture lookup).
     pub fn paint_background(&self, pass: &mut wgpu::RenderPass<'_>) {
-        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.set_bind_group(0, &self.slots[SLOT_MAIN].bind_group, &[]);
         pass.set_pipeline(&self.background_pipeline);
         pass.draw(0..3, 0..1);
     }
 
-    /// Records the draws of the last prepared scene.
+    /// Records the draws of the last prepared scene (slot [`SLOT_MAIN`]).
     pub fn paint(&self, pass: &mut wgpu::RenderPass<'_>) {
-        let Some(m) = &self.mesh else { return };
+        self.paint_slot(pass, SLOT_MAIN);
+    }
+
+    /// Records the draws of slot `slot`: its surface and, when asked for, its wireframe.
+    pub fn paint_slot(&self, pass: &mut wgpu::RenderPass<'_>, slot: usize) {
+        let Some(sl) = self.slots.get(slot) else { return };
+        let Some(m) = &sl.mesh else { return };
         if m.vertex_count == 0 {
             return;
         }
-        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.set_bind_group(0, &sl.bind_group, &[]);
         pass.set_pipeline(&self.mesh_pipeline);
         pass.set_vertex_buffer(0, m.position_buf.slice(..));
         pass.set_vertex_buffer(1, m.normal_buf.slice(..));
         pass.set_vertex_buffer(2, m.color_buf.slice(..));
         pass.set_index_buffer(m.index_buf.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..m.index_count, 0, 0..1);
-        if self.wireframe && m.edge_count > 0 {
+        if sl.wireframe {
+            self.paint_lines(pass, slot);
+        }
+    }
+
+    /// Records slot `slot`'s edges alone, in its line colour: the ghost overlay.
+    pub fn paint_lines(&self, pass: &mut wgpu::RenderPass<'_>, slot: usize) {
+        let Some(sl) = self.slots.get(slot) else { return };
+        let Some(m) = &sl.mesh else { return };
+        if m.edge_count > 0 && m.vertex_count > 0 {
+            pass.set_bind_group(0, &sl.bind_group, &[]);
             pass.set_pipeline(&self.wire_pipeline);
             pass.set_vertex_buffer(0, m.position_buf.slice(..));
             pass.set_index_buffer(m.edge_buf.slice(..), wgpu::IndexFormat::Uint32);
@@ -346,11 +399,14 @@ impl MeshRenderer {
     }
 }
 
-/// The paint callback of the window's 3D view: carries this frame's scene to the renderer that
-/// lives in egui-wgpu's callback resources.
+/// The paint callback of one of the window's 3D views: carries this frame's scene to the renderer
+/// that lives in egui-wgpu's callback resources, into slot `slot`; `ghost`, when given, is drawn
+/// as lines over it from its own slot.
 pub struct ViewCallback {
+    pub slot: usize,
     pub scene: Option<SceneFrame>,
     pub view: ViewParams,
+    pub ghost: Option<(usize, SceneFrame)>,
 }
 
 impl egui_wgpu::CallbackTrait for ViewCallback {
@@ -364,8 +420,12 @@ impl egui_wgpu::CallbackTrait for ViewCallback {
     ) -> Vec<wgpu::CommandBuffer> {
         if let Some(r) = resources.get_mut::<MeshRenderer>() {
             match &self.scene {
-                Some(s) => r.prepare(device, queue, s, &self.view),
-                None => r.mesh = None,
+                Some(s) => r.prepare_slot(device, queue, self.slot, s, &self.view, WIRE_COLOR),
+                None => r.clear_slot(self.slot),
+            }
+            if let Some((slot, g)) = &self.ghost {
+                let view = ViewParams { wireframe: false, ..self.view };
+                r.prepare_slot(device, queue, *slot, g, &view, GHOST_COLOR);
             }
         }
         Vec::new()
@@ -379,7 +439,10 @@ impl egui_wgpu::CallbackTrait for ViewCallback {
     ) {
         if let Some(r) = resources.get::<MeshRenderer>() {
             r.paint_background(pass);
-            r.paint(pass);
+            r.paint_slot(pass, self.slot);
+            if let Some((slot, _)) = &self.ghost {
+                r.paint_lines(pass, *slot);
+            }
         }
     }
 }

@@ -50,6 +50,50 @@ pub fn kind_runs(kinds: &[FrameKind]) -> Vec<(usize, usize, FrameKind)> {
     runs
 }
 
+/// The timeline's rows, one above the other in `area`: the kind strip, the error plot (when there
+/// is one) and the bytes plot. They share one x range, so that a frame lies at the same x in every
+/// row and their current-frame lines align; a margin on the left holds the rows' labels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimelineRows {
+    pub strip: egui::Rect,
+    pub errors: Option<egui::Rect>,
+    pub bytes: egui::Rect,
+}
+
+/// Points left of the rows for their labels.
+pub const LABEL_WIDTH: f32 = 64.0;
+/// Heights of the strip (with the cached-frames bar), the error plot and the bytes plot.
+pub const STRIP_HEIGHT: f32 = 22.0;
+pub const ERROR_HEIGHT: f32 = 64.0;
+pub const BYTES_HEIGHT: f32 = 64.0;
+const GAP: f32 = 4.0;
+
+/// Total height of the rows.
+pub fn timeline_height(with_errors: bool) -> f32 {
+    STRIP_HEIGHT + GAP + BYTES_HEIGHT + if with_errors { ERROR_HEIGHT + GAP } else { 0.0 }
+}
+
+/// Lays the rows out in `area` (see [`TimelineRows`]).
+pub fn timeline_rows(area: egui::Rect, with_errors: bool) -> TimelineRows {
+    let x = (area.left() + LABEL_WIDTH).min(area.right())..=area.right();
+    let mut y = area.top();
+    let mut row = |h: f32| {
+        let r = egui::Rect::from_x_y_ranges(x.clone(), y..=y + h);
+        y += h + GAP;
+        r
+    };
+    let strip = row(STRIP_HEIGHT);
+    let errors = with_errors.then(|| row(ERROR_HEIGHT));
+    let bytes = row(BYTES_HEIGHT);
+    TimelineRows { strip, errors, bytes }
+}
+
+/// Screen y of `value` in a plot row `rect` whose top is `top` (0 at the bottom).
+pub fn plot_y(rect: egui::Rect, value: f64, top: f64) -> f32 {
+    let t = if top > 0.0 && value.is_finite() { (value / top).clamp(0.0, 1.0) } else { 0.0 };
+    rect.bottom() - t as f32 * rect.height()
+}
+
 /// Rows of the bytes-per-frame picture: its vertical resolution.
 pub const BYTES_IMAGE_ROWS: usize = 128;
 
@@ -144,6 +188,30 @@ mod tests {
         assert_eq!(frame_at_plot_x(9.6, 10), None);
         assert_eq!(frame_at_plot_x(-0.6, 10), None);
         assert_eq!(frame_at_plot_x(f64::NAN, 10), None);
+    }
+
+    #[test]
+    fn every_row_maps_frames_to_the_same_x() {
+        let area = egui::Rect::from_min_size(egui::pos2(10.0, 500.0), egui::vec2(900.0, 300.0));
+        for with_errors in [false, true] {
+            let rows = timeline_rows(area, with_errors);
+            assert_eq!(rows.strip.x_range(), rows.bytes.x_range());
+            assert_eq!(rows.errors.is_some(), with_errors);
+            if let Some(e) = rows.errors {
+                assert_eq!(e.x_range(), rows.strip.x_range());
+                assert!(e.top() >= rows.strip.bottom() && e.bottom() <= rows.bytes.top());
+            }
+            assert!(rows.bytes.bottom() <= area.top() + timeline_height(with_errors) + 0.01);
+            // Frame 123 of 400 has one span, whichever row it is drawn in.
+            let s = frame_span(123, rows.strip.left(), rows.strip.width(), 400);
+            let b = frame_span(123, rows.bytes.left(), rows.bytes.width(), 400);
+            assert_eq!(s, b);
+        }
+        let r = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(10.0, 100.0));
+        assert_eq!(plot_y(r, 0.0, 2.0), 100.0);
+        assert_eq!(plot_y(r, 2.0, 2.0), 0.0);
+        assert_eq!(plot_y(r, 5.0, 2.0), 0.0);
+        assert_eq!(plot_y(r, f64::NAN, 2.0), 100.0);
     }
 
     #[test]

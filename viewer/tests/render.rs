@@ -246,3 +246,60 @@ fn real_codec_error_is_highlighted_on_the_right_vertices() {
     }
     assert!(high > 0 && low > 0, "need vertices on both sides of the fraction: {high} above, {low} below");
 }
+
+/// The ghost comparison: the original's edges drawn over the decoded mesh appear in the ghost
+/// colour over the mesh and hardly outside it; flat shading changes the shading of the wavy surface
+/// (each triangle one shade) but not where the mesh is.
+#[test]
+fn ghost_overlay_and_flat_shading() {
+    use hymesh_viewer::offscreen::render_with_ghost;
+    let Some(h) = gpu() else { return };
+    let s = setup();
+    let opts = ColorOptions { heatmap: false, map: ColorMap::Viridis, highlight: false, highlight_fraction: 1.0 };
+    let orig = &s.original.frames[FRAME];
+    let (colors, _) = frame_colors(&s.decoded.positions, Some(orig), T, &opts);
+    let colors = Arc::new(colors);
+    let scene = scene_frame(&s.info, 1, &s.decoded, 1, Arc::clone(&colors));
+    let normals = Arc::new(hymesh_viewer::mesh::vertex_normals(orig, &s.info.triangles));
+    let ghost = hymesh_viewer::renderer::SceneFrame {
+        frame_id: 1 << 40,
+        positions: Arc::new(orig.clone()),
+        normals,
+        ..scene.clone()
+    };
+    let view = ViewParams::from_camera(&s.camera, W as f32 / H as f32, false);
+    let plain = render(&h, &scene, &view, W, H);
+    let ghosted = render_with_ghost(&h, &scene, Some(&ghost), &view, W, H);
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+    ghosted.save_png(&dir.join("ghost.png")).unwrap();
+    let cyanish = |p: [u8; 4]| p[2] as i32 > p[0] as i32 + 40 && p[1] as i32 > p[0] as i32 + 40;
+    let (mut inside, mut outside) = (0, 0);
+    for y in 0..H {
+        for x in 0..W {
+            let (a, b) = (plain.pixel(x, y), ghosted.pixel(x, y));
+            if cyanish(b) && !cyanish(a) {
+                if is_background(a) {
+                    outside += 1;
+                } else {
+                    inside += 1;
+                }
+            }
+        }
+    }
+    assert!(inside > 2000, "ghost edges over the mesh: {inside} pixels");
+    assert!(outside < inside / 20, "ghost edges off the mesh: {outside} pixels");
+
+    let flat_view = ViewParams { flat: true, ..view };
+    let flat = render(&h, &scene, &flat_view, W, H);
+    flat.save_png(&dir.join("flat.png")).unwrap();
+    let (mut cover, mut differ) = (0usize, 0usize);
+    for y in 0..H {
+        for x in 0..W {
+            let (a, b) = (plain.pixel(x, y), flat.pixel(x, y));
+            cover += (is_background(a) != is_background(b)) as usize;
+            differ += (a != b) as usize;
+        }
+    }
+    assert!(differ > 1000, "flat shading changed {differ} pixels");
+    assert!(cover < 200, "flat shading moved the mesh's outline: {cover} pixels");
+}

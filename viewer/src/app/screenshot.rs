@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use super::{Original, ViewerApp};
+use super::ViewerApp;
 
 pub(super) struct Screenshot {
     pub(super) path: PathBuf,
@@ -21,9 +21,18 @@ impl ViewerApp {
             return;
         };
         if let Some(res) = s.done.lock().unwrap_or_else(|e| e.into_inner()).take() {
-            match res {
-                Ok(()) => eprintln!("hymesh-viewer: saved screenshot {}", s.path.display()),
-                Err(e) => eprintln!("hymesh-viewer: screenshot failed: {e}"),
+            let failure = match res {
+                Ok(()) => {
+                    eprintln!("hymesh-viewer: saved screenshot {}", s.path.display());
+                    None
+                }
+                Err(e) => Some(format!("screenshot failed: {e}")),
+            };
+            // A run whose stream did not open fails, even though the window (with its error) was saved.
+            let failure = failure.or_else(|| self.open_error.clone().filter(|_| self.doc.is_none()));
+            if let Some(f) = failure {
+                eprintln!("hymesh-viewer: {f}");
+                *self.failure.lock().unwrap_or_else(|e| e.into_inner()) = Some(f);
             }
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             return;
@@ -33,9 +42,14 @@ impl ViewerApp {
             return;
         }
         let started = *s.started.get_or_insert(now);
-        let loading = matches!(self.original, Original::Loading { .. });
+        let loading = self.original.loading.is_some();
         let frame_ready = match (&self.doc, &self.shown) {
-            (Some(_), Some(f)) => self.playback.playing || f.index == self.playback.frame(),
+            // A lost frame never arrives: what stands in for it is what there is to show.
+            (Some(d), Some(f)) => {
+                self.playback.playing
+                    || f.index == self.playback.frame()
+                    || d.source.error(self.playback.frame()).is_some()
+            }
             (Some(d), None) => d.source.error(self.playback.frame()).is_some(),
             (None, _) => true,
         };
@@ -63,7 +77,7 @@ impl ViewerApp {
     }
 }
 
-fn save_color_image(img: &egui::ColorImage, path: &Path) -> Result<(), String> {
+pub(super) fn save_color_image(img: &egui::ColorImage, path: &Path) -> Result<(), String> {
     let rgba: Vec<u8> = img.pixels.iter().flat_map(|c| c.to_srgba_unmultiplied()).collect();
     let image = crate::offscreen::Image { width: img.size[0] as u32, height: img.size[1] as u32, rgba };
     image.save_png(path)

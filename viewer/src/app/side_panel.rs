@@ -2,8 +2,10 @@
 
 use egui::{Color32, Rect, Sense, Stroke, Vec2};
 
-use super::ViewerApp;
+use super::{Framing, ViewerApp};
+use crate::camera::View;
 use crate::colormap::{format_distance, legend_ticks, ColorMap};
+use crate::settings::Compare;
 
 impl ViewerApp {
     pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) {
@@ -67,14 +69,31 @@ impl ViewerApp {
                         ui.label("–");
                     }
                     ui.end_row();
+                    // Always present, so that the layout does not shift when playback starts.
+                    ui.label("display");
                     if self.playback.playing {
-                        ui.label("display");
                         ui.label(format!("{:.0} fps", self.ui_fps));
-                        ui.end_row();
+                    } else {
+                        ui.label("– (paused)");
                     }
-                    if self.meter.shown + self.meter.late > 0 {
-                        ui.label("played");
-                        ui.label(format!("{} frames on time, {} late", self.meter.shown, self.meter.late));
+                    ui.end_row();
+                    ui.label("played");
+                    if self.meter.due > 0 {
+                        ui.label(self.meter.summary());
+                    } else {
+                        ui.label("–");
+                    }
+                    ui.end_row();
+                    let (have, want) = doc.source.snapshots();
+                    ui.label("seek snapshots");
+                    ui.label(format!("{} of {}", have.len(), want.len())).on_hover_text(
+                        "decoders parked through the stream: a seek decodes from the nearest one before it",
+                    );
+                    ui.end_row();
+                    let lost: usize = doc.source.lost().iter().map(|r| r.len()).sum();
+                    if lost > 0 {
+                        ui.label("lost frames");
+                        ui.colored_label(Color32::from_rgb(230, 60, 60), format!("{lost} (red on the timeline)"));
                         ui.end_row();
                     }
                 });
@@ -88,19 +107,43 @@ impl ViewerApp {
 
             ui.separator();
             ui.heading("View");
-            ui.checkbox(&mut self.settings.wireframe, "wireframe (W)");
-            if ui.button("frame the mesh (F)").clicked() {
-                self.frame_pending = true;
-            }
+            ui.horizontal_wrapped(|ui| {
+                ui.checkbox(&mut self.settings.wireframe, "wireframe (W)");
+                ui.checkbox(&mut self.settings.flat, "flat shading (L)");
+                ui.checkbox(&mut self.settings.grid, "grid and axes (G)");
+            });
+            ui.checkbox(&mut self.settings.follow, "follow the mesh (C)")
+                .on_hover_text("the camera moves with the mesh's centre, keeping your orbit and zoom");
+            ui.horizontal_wrapped(|ui| {
+                if ui.button("frame the mesh (F)").clicked() {
+                    self.frame_pending = Framing::Current;
+                }
+                if ui.button("frame the animation (A)").clicked() {
+                    self.frame_pending = Framing::Animation;
+                }
+            });
+            ui.horizontal(|ui| {
+                for (label, v) in [("front (1)", View::Front), ("side (3)", View::Side), ("top (7)", View::Top)] {
+                    if ui.button(label).clicked() {
+                        self.settings.camera.set_view(v);
+                    }
+                }
+            });
+            ui.horizontal_wrapped(|ui| {
+                if ui.button("screenshot…").on_hover_text("save the window as PNG").clicked() {
+                    self.save_screenshot(ui.ctx());
+                }
+                let can_export = self.shown.is_some();
+                if ui
+                    .add_enabled(can_export, egui::Button::new("export frame as OBJ…"))
+                    .on_hover_text("the decoded frame on screen, with the stream's triangles")
+                    .clicked()
+                {
+                    self.export_obj();
+                }
+            });
             ui.add_space(6.0);
-            ui.label(
-                egui::RichText::new(
-                    "drag: orbit · right/middle drag or shift+drag: pan · wheel: zoom\n\
-                     Space: play/pause · Left/Right: step (shift: 10) · PgUp/PgDn or Up/Down: key frames · Home/End",
-                )
-                .weak()
-                .small(),
-            );
+            ui.label(egui::RichText::new("? or F1: every key").weak());
         });
     }
 
@@ -114,20 +157,44 @@ impl ViewerApp {
             ui.label("Load the original (--original INPUT, the field above, or drop it) to see each vertex's error.");
             return;
         }
+        ui.horizontal_wrapped(|ui| {
+            ui.label("compare");
+            for c in Compare::ALL {
+                let key = match c {
+                    Compare::Decoded => "",
+                    Compare::Original => " (O)",
+                    Compare::Split => " (S)",
+                    Compare::Ghost => " (Y)",
+                };
+                ui.selectable_value(&mut self.settings.compare, c, format!("{}{key}", c.name()));
+            }
+        });
         ui.checkbox(&mut self.settings.heatmap, "heatmap (H)");
         egui::ComboBox::from_label("colour map").selected_text(self.settings.colormap.name()).show_ui(ui, |ui| {
             for m in ColorMap::ALL {
                 ui.selectable_value(&mut self.settings.colormap, m, m.name());
             }
         });
-        legend(ui, self.settings.colormap, t);
+        let unit = self.unit_name();
+        legend(ui, self.settings.colormap, t, &unit);
+        if let Some((v, e)) = self.hover {
+            ui.label(format!("vertex {v}: error {} {unit} ({:.0} % of T)", format_distance(e), 100.0 * e / t));
+        } else {
+            ui.label(egui::RichText::new("hover the mesh to read a vertex's error").weak());
+        }
         if let Some(s) = self.colors.as_ref().and_then(|c| c.summary) {
+            let f = self.playback.frame();
+            let of = self.colors.as_ref().map(|c| c.key.frame).unwrap_or(f);
+            if of != f {
+                // The frame under the playhead is not decoded (or lost): these are another frame's.
+                ui.colored_label(Color32::from_rgb(255, 170, 80), format!("figures of frame {of}, not {f}"));
+            }
             egui::Grid::new("errors").num_columns(2).show(ui, |ui| {
                 ui.label("max error");
-                ui.label(format!("{}  ({:.1} % of T)", format_distance(s.max), 100.0 * s.max / t));
+                ui.label(format!("{} {unit}  ({:.1} % of T)", format_distance(s.max), 100.0 * s.max / t));
                 ui.end_row();
                 ui.label("RMS error");
-                ui.label(format!("{}  ({:.1} % of T)", format_distance(s.rms), 100.0 * s.rms / t));
+                ui.label(format!("{} {unit}  ({:.1} % of T)", format_distance(s.rms), 100.0 * s.rms / t));
                 ui.end_row();
                 ui.label("above T");
                 if s.above_threshold == 0 {
@@ -151,7 +218,7 @@ impl ViewerApp {
 }
 
 /// The colour bar with ticks in the data's units.
-fn legend(ui: &mut egui::Ui, map: ColorMap, threshold: f64) {
+fn legend(ui: &mut egui::Ui, map: ColorMap, threshold: f64, unit: &str) {
     let w = ui.available_width().min(300.0);
     let (rect, _) = ui.allocate_exact_size(Vec2::new(w, 34.0), Sense::hover());
     let p = ui.painter_at(rect.expand(2.0));
@@ -169,7 +236,7 @@ fn legend(ui: &mut egui::Ui, map: ColorMap, threshold: f64) {
             [egui::pos2(x, bar.bottom()), egui::pos2(x, bar.bottom() + 4.0)],
             Stroke::new(1.0, Color32::GRAY),
         );
-        let label = if i == 4 { format!("{} = T", format_distance(v)) } else { format_distance(v) };
+        let label = if i == 4 { format!("{} {unit} = T", format_distance(v)) } else { format_distance(v) };
         let align = if i == 4 { egui::Align2::RIGHT_TOP } else { egui::Align2::CENTER_TOP };
         let x = if i == 4 { x + 14.0 } else { x };
         p.text(
