@@ -52,6 +52,7 @@ pub struct Launch {
     pub wireframe: Option<bool>,
     pub highlight: Option<f32>,
     pub colormap: Option<ColorMap>,
+    pub compare: Option<Compare>,
     /// Neither read nor write the saved settings (screenshot runs).
     pub no_persist: bool,
     /// Samples per pixel of the window; must be what eframe was given as `multisampling`.
@@ -229,6 +230,9 @@ impl ViewerApp {
         }
         if let Some(m) = launch.colormap {
             settings.colormap = m;
+        }
+        if let Some(c) = launch.compare {
+            settings.compare = c;
         }
         let ctx = ctx.clone();
         let mut app = ViewerApp {

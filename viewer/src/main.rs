@@ -11,6 +11,7 @@ use hymesh_viewer::colormap::ColorMap;
 use hymesh_viewer::offscreen::{render, Headless};
 use hymesh_viewer::renderer::ViewParams;
 use hymesh_viewer::scene::{frame_colors, scene_frame, ColorOptions};
+use hymesh_viewer::settings::Compare;
 use hymesh_viewer::stream::StreamInfo;
 use hymesh_viewer::worker::DecodedFrame;
 
@@ -25,6 +26,25 @@ impl From<MapArg> for ColorMap {
         match m {
             MapArg::Viridis => ColorMap::Viridis,
             MapArg::Turbo => ColorMap::Turbo,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum CompareArg {
+    Decoded,
+    Original,
+    Split,
+    Ghost,
+}
+
+impl From<CompareArg> for Compare {
+    fn from(c: CompareArg) -> Compare {
+        match c {
+            CompareArg::Decoded => Compare::Decoded,
+            CompareArg::Original => Compare::Original,
+            CompareArg::Split => Compare::Split,
+            CompareArg::Ghost => Compare::Ghost,
         }
     }
 }
@@ -57,6 +77,10 @@ struct Args {
     /// Colour map of the heatmap.
     #[arg(long, value_enum)]
     colormap: Option<MapArg>,
+    /// What the 3D view shows, with the original loaded: the decoded mesh, the original in its
+    /// place, both side by side with one camera, or the original's edges over the decoded mesh.
+    #[arg(long, value_enum)]
+    compare: Option<CompareArg>,
     /// Open the window, wait until the frame is shown (and `--delay` seconds), save a screenshot
     /// of the whole window as PNG, and quit.
     #[arg(long, value_name = "PNG")]
@@ -117,6 +141,7 @@ fn main() -> ExitCode {
         wireframe: args.wireframe.then_some(true),
         highlight: args.highlight,
         colormap: args.colormap.map(Into::into),
+        compare: args.compare.map(Into::into),
         // A screenshot run must not disturb the user's saved settings.
         no_persist: args.screenshot.is_some(),
         msaa: args.msaa.unwrap_or_else(auto_msaa),

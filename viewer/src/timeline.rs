@@ -31,12 +31,6 @@ pub fn frame_span(f: usize, left: f32, width: f32, frame_count: usize) -> (f32, 
     (left + f as f32 * w, left + (f + 1) as f32 * w)
 }
 
-/// The frame of plot x coordinate `x` (bars are centred on their frame index); `None` outside.
-pub fn frame_at_plot_x(x: f64, frame_count: usize) -> Option<usize> {
-    let f = x.round();
-    (x.is_finite() && f >= 0.0 && f < frame_count as f64 && (x - f).abs() <= 0.5).then_some(f as usize)
-}
-
 /// Runs of equal kind: `(first frame, end frame (exclusive), kind)`, to draw the strip with one
 /// rectangle per run instead of per frame.
 pub fn kind_runs(kinds: &[FrameKind]) -> Vec<(usize, usize, FrameKind)> {
@@ -177,17 +171,6 @@ mod tests {
                 assert_eq!(frame_at((a + b) / 2.0, 12.0, 997.0, n), Some(f), "n {n} f {f}");
             }
         }
-    }
-
-    #[test]
-    fn plot_coordinates_round_to_bars() {
-        assert_eq!(frame_at_plot_x(0.0, 10), Some(0));
-        assert_eq!(frame_at_plot_x(-0.4, 10), Some(0));
-        assert_eq!(frame_at_plot_x(3.6, 10), Some(4));
-        assert_eq!(frame_at_plot_x(9.4, 10), Some(9));
-        assert_eq!(frame_at_plot_x(9.6, 10), None);
-        assert_eq!(frame_at_plot_x(-0.6, 10), None);
-        assert_eq!(frame_at_plot_x(f64::NAN, 10), None);
     }
 
     #[test]

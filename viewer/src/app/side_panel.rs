@@ -176,7 +176,8 @@ impl ViewerApp {
             }
         });
         let unit = self.unit_name();
-        legend(ui, self.settings.colormap, t, &unit);
+        ui.label(format!("per-vertex error, in {unit}"));
+        legend(ui, self.settings.colormap, t);
         if let Some((v, e)) = self.hover {
             ui.label(format!("vertex {v}: error {} {unit} ({:.0} % of T)", format_distance(e), 100.0 * e / t));
         } else {
@@ -218,7 +219,7 @@ impl ViewerApp {
 }
 
 /// The colour bar with ticks in the data's units.
-fn legend(ui: &mut egui::Ui, map: ColorMap, threshold: f64, unit: &str) {
+fn legend(ui: &mut egui::Ui, map: ColorMap, threshold: f64) {
     let w = ui.available_width().min(300.0);
     let (rect, _) = ui.allocate_exact_size(Vec2::new(w, 34.0), Sense::hover());
     let p = ui.painter_at(rect.expand(2.0));
@@ -236,7 +237,7 @@ fn legend(ui: &mut egui::Ui, map: ColorMap, threshold: f64, unit: &str) {
             [egui::pos2(x, bar.bottom()), egui::pos2(x, bar.bottom() + 4.0)],
             Stroke::new(1.0, Color32::GRAY),
         );
-        let label = if i == 4 { format!("{} {unit} = T", format_distance(v)) } else { format_distance(v) };
+        let label = if i == 4 { format!("{} = T", format_distance(v)) } else { format_distance(v) };
         let align = if i == 4 { egui::Align2::RIGHT_TOP } else { egui::Align2::CENTER_TOP };
         let x = if i == 4 { x + 14.0 } else { x };
         p.text(
