@@ -102,11 +102,15 @@ pub struct SnapshotOptions {
     pub spacing: usize,
     /// Most memory the parked decoders may hold, by [`snapshot_cost`].
     pub budget_bytes: usize,
+    /// Most memory for decoded frames kept whole (12 bytes a vertex each): the worker fills it in
+    /// stream order while idle, and a seek to a kept frame decodes nothing. When it holds the whole
+    /// stream, no snapshots are built.
+    pub frame_store_bytes: usize,
 }
 
 impl Default for SnapshotOptions {
     fn default() -> Self {
-        SnapshotOptions { spacing: 16, budget_bytes: 256 << 20 }
+        SnapshotOptions { spacing: 16, budget_bytes: 256 << 20, frame_store_bytes: 256 << 20 }
     }
 }
 
@@ -224,6 +228,8 @@ struct Shared {
     snapshots: BTreeSet<usize>,
     /// Where snapshots go (empty without snapshots).
     snapshot_points: Vec<usize>,
+    /// Decoded frames kept whole.
+    stored: usize,
     stats: DecodeStats,
     quit: bool,
 }
@@ -288,16 +294,21 @@ impl FrameSource {
                 lost,
                 snapshots: BTreeSet::new(),
                 snapshot_points: points,
+                stored: 0,
                 stats: DecodeStats::default(),
                 quit: false,
             }),
             Condvar::new(),
         ));
         let s2 = Arc::clone(&shared);
+        let store_max = match &snapshots {
+            Some((_, o)) => o.frame_store_bytes / (12 * decoder.vertex_count()).max(1),
+            None => 0,
+        };
         let bytes = snapshots.map(|s| s.0);
         let thread = std::thread::Builder::new()
             .name("hymesh-decode".into())
-            .spawn(move || Worker::new(decoder, bytes).run(s2, notify))
+            .spawn(move || Worker::new(decoder, bytes, store_max).run(s2, notify))
             .expect("spawn decoding thread");
         FrameSource { shared, frame_count, thread: Some(thread) }
     }
@@ -381,6 +392,11 @@ impl FrameSource {
         lock(&self.shared.0).cache.keys().copied().collect()
     }
 
+    /// How many decoded frames are kept whole (seeks to them decode nothing).
+    pub fn stored(&self) -> usize {
+        lock(&self.shared.0).stored
+    }
+
     /// Frames with a parked snapshot decoder, and the frames meant to have one.
     pub fn snapshots(&self) -> (BTreeSet<usize>, Vec<usize>) {
         let s = lock(&self.shared.0);
@@ -435,15 +451,23 @@ struct Worker {
     builder: Option<Builder>,
     /// Snapshot frames that failed to build.
     failed: BTreeSet<usize>,
+    /// Decoded frames kept whole, at most `store_max` of them.
+    store: BTreeMap<usize, Arc<Vec<[f32; 3]>>>,
+    store_max: usize,
+    /// The decoder filling the store in stream order, and the next frame it decodes.
+    filler: Option<(Decoder, usize)>,
+    fill_done: bool,
 }
 
 enum Job {
     Frame(usize),
     Build(usize),
+    /// Fill the frame store, skipping these lost frames.
+    Fill(Vec<Range<usize>>),
 }
 
 impl Worker {
-    fn new(decoder: Decoder, bytes: Option<Vec<u8>>) -> Worker {
+    fn new(decoder: Decoder, bytes: Option<Vec<u8>>, store_max: usize) -> Worker {
         Worker {
             keys: key_frames(&decoder),
             triangles: decoder.triangles().to_vec(),
@@ -454,6 +478,56 @@ impl Worker {
             parked: BTreeMap::new(),
             builder: None,
             failed: BTreeSet::new(),
+            store: BTreeMap::new(),
+            store_max,
+            filler: None,
+            fill_done: store_max == 0,
+        }
+    }
+
+    /// Keeps frame `f`'s positions when the store has room.
+    fn remember(&mut self, f: usize, p: &Arc<Vec<[f32; 3]>>) {
+        if self.store.len() < self.store_max {
+            self.store.entry(f).or_insert_with(|| Arc::clone(p));
+        }
+    }
+
+    /// Whether every frame not lost is in the store.
+    fn all_stored(&self, lost: &[Range<usize>]) -> bool {
+        let lost: usize = lost.iter().map(|r| r.len()).sum();
+        self.store.len() + lost >= self.frame_count
+    }
+
+    /// Decodes up to [`BUILD_CHUNK`] frames in stream order into the store.
+    fn fill(&mut self, lost: &[Range<usize>]) {
+        if self.filler.is_none() {
+            match self.bytes.as_ref().map(|b| Decoder::new_tolerant(b.clone())) {
+                Some(Ok(d)) => self.filler = Some((d, 0)),
+                _ => {
+                    self.fill_done = true;
+                    return;
+                }
+            }
+        }
+        for _ in 0..BUILD_CHUNK {
+            let (dec, next) = self.filler.as_mut().expect("filler");
+            let f = *next;
+            if f >= self.frame_count || self.store.len() >= self.store_max {
+                self.fill_done = true;
+                self.filler = None;
+                return;
+            }
+            if in_ranges(lost, f) {
+                *next = next_key_after(&self.keys, f).unwrap_or(self.frame_count);
+                continue;
+            }
+            match dec.decode_frame(f) {
+                Ok(p) => {
+                    *next = f + 1;
+                    self.remember(f, &Arc::new(p));
+                }
+                Err(_) => *next = next_key_after(&self.keys, f).unwrap_or(self.frame_count),
+            }
         }
     }
 
@@ -468,7 +542,10 @@ impl Worker {
 
     /// Decodes `frame`, from the nearest of the decoder's position, a parked snapshot and the key
     /// frame. Returns the positions (or the error), the frames decoded, and whether it was a seek.
-    fn decode(&mut self, frame: usize, points: &[usize]) -> (hymesh::Result<Vec<[f32; 3]>>, usize, bool) {
+    fn decode(&mut self, frame: usize, points: &[usize]) -> (hymesh::Result<Arc<Vec<[f32; 3]>>>, usize, bool) {
+        if let Some(p) = self.store.get(&frame) {
+            return (Ok(Arc::clone(p)), 0, false);
+        }
         let key = key_at_or_before(&self.keys, frame);
         let mut cost = self.cost(self.at, frame);
         if let Some((&k, _)) = self.parked.range(key..frame).next_back() {
@@ -484,14 +561,20 @@ impl Worker {
             }
         }
         let seek = self.at.is_none_or(|a| a + 1 != frame);
-        let res = self.decoder.decode_frame(frame);
+        let res = self.decoder.decode_frame(frame).map(Arc::new);
         self.at = res.is_ok().then_some(frame);
+        if let Ok(p) = &res {
+            self.remember(frame, p);
+        }
         (res, cost, seek)
     }
 
     /// The next snapshot to build: the missing one nearest the playhead.
     fn next_build(&self, s: &Shared) -> Option<usize> {
         self.bytes.as_ref()?;
+        if self.all_stored(&s.lost) {
+            return None;
+        }
         if let Some(b) = &self.builder {
             return Some(b.target);
         }
@@ -509,20 +592,23 @@ impl Worker {
             let decoder = Decoder::new_tolerant(bytes).map_err(|_| ())?;
             self.builder = Some(Builder { decoder, at: None, target });
         }
-        let b = self.builder.as_mut().expect("builder");
+        let mut b = self.builder.as_mut().expect("builder");
         let key = key_at_or_before(&self.keys, target);
         for _ in 0..BUILD_CHUNK {
             let next = b.at.map_or(key, |a| a + 1);
-            if b.decoder.decode_frame(next).is_err() {
+            let Ok(p) = b.decoder.decode_frame(next) else {
                 self.builder = None;
                 return Err(());
-            }
+            };
             b.at = Some(next);
             if next == target {
                 let b = self.builder.take().expect("builder");
                 self.parked.insert(target, b.decoder);
+                self.remember(next, &Arc::new(p));
                 return Ok(true);
             }
+            self.remember(next, &Arc::new(p));
+            b = self.builder.as_mut().expect("builder");
         }
         Ok(false)
     }
@@ -545,6 +631,9 @@ impl Worker {
                     if let Some(&f) = missing {
                         break (Job::Frame(f), s.snapshot_points.clone());
                     }
+                    if !self.fill_done {
+                        break (Job::Fill(s.lost.clone()), Vec::new());
+                    }
                     if let Some(t) = self.next_build(&s) {
                         break (Job::Build(t), Vec::new());
                     }
@@ -553,9 +642,15 @@ impl Worker {
             };
             let frame = match job {
                 Job::Frame(f) => f,
+                Job::Fill(lost) => {
+                    self.fill(&lost);
+                    lock(m).stored = self.store.len();
+                    continue;
+                }
                 Job::Build(t) => {
                     let r = self.build(t);
                     let mut s = lock(m);
+                    s.stored = self.store.len();
                     match r {
                         Ok(true) => {
                             s.snapshots.insert(t);
@@ -573,20 +668,18 @@ impl Worker {
             let dt = t0.elapsed().as_secs_f64();
             let done = res.map(|positions| {
                 let normals = vertex_normals(&positions, &self.triangles);
-                DecodedFrame {
-                    index: frame,
-                    positions: Arc::new(positions),
-                    normals: Arc::new(normals),
-                    decode_seconds: dt,
-                }
+                DecodedFrame { index: frame, positions, normals: Arc::new(normals), decode_seconds: dt }
             });
             let wanted_now = {
                 let mut s = lock(m);
                 s.snapshots = self.parked.keys().copied().collect();
+                s.stored = self.store.len();
                 match done {
                     Ok(f) => {
                         s.stats.frames += cost;
-                        s.stats.seconds += dt;
+                        if cost > 0 {
+                            s.stats.seconds += dt;
+                        }
                         s.stats.seeks += seek as usize;
                         s.stats.last_frames = cost;
                         s.cache.insert(frame, Arc::new(f));
@@ -684,7 +777,8 @@ mod tests {
     fn snapshots_bound_every_seek() {
         let (_, bytes) = stream(200, 0);
         let mut reference = Decoder::new(bytes.clone()).unwrap();
-        let opts = SnapshotOptions { spacing: 16, budget_bytes: 64 << 20 };
+        // No frame store: the snapshots alone bound the seeks.
+        let opts = SnapshotOptions { spacing: 16, budget_bytes: 64 << 20, frame_store_bytes: 0 };
         let src = FrameSource::with_snapshots(
             Decoder::new(bytes.clone()).unwrap(),
             bytes,
@@ -707,6 +801,39 @@ mod tests {
             let st = src.stats();
             assert!(st.last_frames <= 16, "frame {f} took {} frames", st.last_frames);
         }
+        // A snapshot a seek used is rebuilt while the worker is idle, and bounds the next seek there.
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while src.snapshots().0.len() < points.len() {
+            assert!(Instant::now() < deadline, "snapshots not rebuilt: {:?}", src.snapshots().0);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        src.wait_for(191, false, Duration::from_secs(20)).unwrap();
+        assert!(src.stats().last_frames <= 16);
+    }
+
+    #[test]
+    fn the_frame_store_makes_seeks_free() {
+        let (_, bytes) = stream(120, 0);
+        let mut reference = Decoder::new(bytes.clone()).unwrap();
+        let src = FrameSource::with_snapshots(
+            Decoder::new(bytes.clone()).unwrap(),
+            bytes,
+            Window { ahead: 0, behind: 0 },
+            SnapshotOptions::default(),
+            Box::new(|| {}),
+        );
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while src.stored() < 120 {
+            assert!(Instant::now() < deadline, "store filled to {}", src.stored());
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        for f in [119usize, 0, 77, 5, 118] {
+            let got = src.wait_for(f, false, Duration::from_secs(20)).unwrap();
+            assert_eq!(*got.positions, reference.decode_frame(f).unwrap());
+            assert_eq!(src.stats().last_frames, 0, "frame {f} was decoded again");
+        }
+        // With everything kept, no snapshot decoders are built.
+        assert!(src.snapshots().0.is_empty());
     }
 
     #[test]

@@ -85,9 +85,17 @@ impl ViewerApp {
                     }
                     ui.end_row();
                     let (have, want) = doc.source.snapshots();
-                    ui.label("seek snapshots");
-                    ui.label(format!("{} of {}", have.len(), want.len())).on_hover_text(
-                        "decoders parked through the stream: a seek decodes from the nearest one before it",
+                    ui.label("seek cache");
+                    ui.label(format!(
+                        "{} of {} frames in memory, {} of {} snapshots",
+                        doc.source.stored(),
+                        i.frame_count(),
+                        have.len(),
+                        want.len()
+                    ))
+                    .on_hover_text(
+                        "frames kept decoded (a seek to one decodes nothing), and decoders parked through the \
+                         stream (a seek decodes from the nearest one before it)",
                     );
                     ui.end_row();
                     let lost: usize = doc.source.lost().iter().map(|r| r.len()).sum();
