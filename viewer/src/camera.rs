@@ -1,6 +1,6 @@
 //! The orbit camera: a target point, a direction (yaw, pitch) and a distance. Mouse drags orbit
 //! and pan, the wheel zooms, and [`OrbitCamera::frame`] fits a bounding sphere in view. The camera
-//! only changes on input, never with the frames that play.
+//! changes on input, and with the frames only in follow mode ([`OrbitCamera::follow`]).
 
 use glam::{Mat4, Vec3};
 use serde::{Deserialize, Serialize};

@@ -79,7 +79,9 @@ impl ViewerApp {
                     ui.end_row();
                     ui.label("played");
                     if self.meter.due > 0 {
-                        ui.label(self.meter.summary());
+                        let m = &self.meter;
+                        ui.label(format!("{} due: {} on time, {} late", m.due, m.on_time, m.late()))
+                            .on_hover_text(m.summary());
                     } else {
                         ui.label("–");
                     }
@@ -87,7 +89,7 @@ impl ViewerApp {
                     let (have, want) = doc.source.snapshots();
                     ui.label("seek cache");
                     ui.label(format!(
-                        "{} of {} frames in memory, {} of {} snapshots",
+                        "{}/{} frames, {}/{} snapshots",
                         doc.source.stored(),
                         i.frame_count(),
                         have.len(),

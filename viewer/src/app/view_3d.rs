@@ -250,8 +250,9 @@ impl ViewerApp {
         }
         let tag = |r: Rect, s: &str| {
             p.text(
-                r.center_top() + Vec2::new(0.0, 8.0),
-                egui::Align2::CENTER_TOP,
+                // At the bottom, clear of the frame overlay at the top left.
+                r.center_bottom() - Vec2::new(0.0, 12.0),
+                egui::Align2::CENTER_BOTTOM,
                 s,
                 egui::FontId::proportional(17.0),
                 Color32::from_rgb(255, 220, 120),
