@@ -831,6 +831,11 @@ impl ViewerApp {
         }
     }
 
+    /// Whether the `?` / F1 help overlay is open.
+    pub fn help_shown(&self) -> bool {
+        self.show_help
+    }
+
     /// The window title last set.
     pub fn title(&self) -> &str {
         &self.title

@@ -88,6 +88,30 @@ pub fn plot_y(rect: egui::Rect, value: f64, top: f64) -> f32 {
     rect.bottom() - t as f32 * rect.height()
 }
 
+/// What hovering frame `f` of the timeline (any row) shows: its kind and bytes, whether it is lost,
+/// and its errors when measured.
+pub fn frame_tooltip(
+    f: usize,
+    kind: FrameKind,
+    bytes: u32,
+    lost: Option<&std::ops::Range<usize>>,
+    errors: Option<(f64, f64)>,
+    unit: &str,
+) -> String {
+    let mut tip = format!("frame {f}: {}, {bytes} bytes", kind.name());
+    if let Some(r) = lost {
+        tip.push_str(&format!("\nlost (frames {}–{} are damaged or depend on damage)", r.start, r.end - 1));
+    }
+    if let Some((m, rms)) = errors {
+        tip.push_str(&format!(
+            "\nmax error {} {unit}, RMS {} {unit}",
+            crate::colormap::format_distance(m),
+            crate::colormap::format_distance(rms)
+        ));
+    }
+    tip
+}
+
 /// Rows of the bytes-per-frame picture: its vertical resolution.
 pub const BYTES_IMAGE_ROWS: usize = 128;
 
@@ -195,6 +219,14 @@ mod tests {
         assert_eq!(plot_y(r, 2.0, 2.0), 0.0);
         assert_eq!(plot_y(r, 5.0, 2.0), 0.0);
         assert_eq!(plot_y(r, f64::NAN, 2.0), 100.0);
+    }
+
+    #[test]
+    fn hovering_a_frame_shows_its_figures() {
+        let t = frame_tooltip(7, FrameKind::Predict, 312, None, Some((0.0125, 0.004)), "units");
+        assert!(t.contains("frame 7") && t.contains("312 bytes") && t.contains("0.0125 units"), "{t}");
+        let t = frame_tooltip(9, FrameKind::Delta, 0, Some(&(8..12)), None, "m");
+        assert!(t.contains("lost (frames 8–11") && !t.contains("error"), "{t}");
     }
 
     #[test]

@@ -279,6 +279,28 @@ fn go_to_the_worst_frame() {
     assert!((s.max - max).abs() < 1e-12, "frame {f}: {} vs {max}", s.max);
 }
 
+/// Follow mode: as the mesh walks along +X (0.05 a frame), the camera's target goes with it.
+#[test]
+fn the_camera_follows_the_mesh() {
+    let (hym, _, _) = files("follow", 30, 0);
+    let mut h = open(&hym, None, Vec2::new(1280.0, 800.0));
+    h.frame(vec![key(Key::C, false)]);
+    assert!(h.app.settings().follow);
+    let x0 = h.app.settings().camera.target[0];
+    for _ in 0..10 {
+        h.frame(vec![key(Key::ArrowRight, false)]);
+        h.settle();
+    }
+    let moved = h.app.settings().camera.target[0] - x0;
+    assert!((moved - 0.5).abs() < 0.02, "the target moved {moved}");
+    // Without follow it stays.
+    h.frame(vec![key(Key::C, false)]);
+    let x1 = h.app.settings().camera.target[0];
+    h.frame(vec![key(Key::ArrowRight, false)]);
+    h.settle();
+    assert_eq!(h.app.settings().camera.target[0], x1);
+}
+
 /// A/B, split and ghost switch with their keys; exporting the frame writes an OBJ with its vertices.
 #[test]
 fn comparison_modes_and_obj_export() {
@@ -291,6 +313,13 @@ fn comparison_modes_and_obj_export() {
         h.frame(vec![key(k, false)]);
         assert_eq!(h.app.settings().compare, want);
     }
+    // ? and F1 open the key overlay, Esc closes it.
+    h.frame(vec![key(Key::F1, false)]);
+    assert!(h.app.help_shown());
+    h.frame(vec![key(Key::Escape, false)]);
+    assert!(!h.app.help_shown());
+    h.frame(vec![key(Key::Questionmark, false)]);
+    assert!(h.app.help_shown());
     let p = h.app.export_obj_in(&dir()).expect("exported");
     assert_eq!(p, dir().join("compare-frame-0.obj"));
     let mesh = hymesh::io::read_obj(&p).unwrap();

@@ -8,7 +8,9 @@ use hymesh::FrameKind;
 use super::ViewerApp;
 use crate::colormap::format_distance;
 use crate::playback::{next_key, prev_key, SPEED_RANGE};
-use crate::timeline::{frame_at, frame_span, kind_color, kind_runs, plot_y, timeline_height, timeline_rows};
+use crate::timeline::{
+    frame_at, frame_span, frame_tooltip, kind_color, kind_runs, plot_y, timeline_height, timeline_rows,
+};
 
 /// Colour of lost frames on the strip.
 const LOST: Color32 = Color32::from_rgb(230, 60, 60);
@@ -81,6 +83,7 @@ impl ViewerApp {
     }
 
     pub(super) fn timeline(&mut self, ui: &mut egui::Ui) {
+        let unit = self.unit_name();
         let Some(doc) = &mut self.doc else { return };
         let n = doc.info.frame_count();
         let current = self.playback.frame();
@@ -225,13 +228,8 @@ impl ViewerApp {
         if let Some(pos) = resp.hover_pos() {
             if let Some(f) = frame_at(pos.x, left, width, n) {
                 let e = doc.info.frames[f];
-                let mut tip = format!("frame {f}: {}, {} bytes", e.kind.name(), e.len);
-                if let Some(r) = lost.iter().find(|r| r.contains(&f)) {
-                    tip.push_str(&format!("\nlost (frames {}–{} are damaged or depend on damage)", r.start, r.end - 1));
-                }
-                if let Some(Some((m, rms))) = series.map(|s| s.values.get(f).copied().flatten()) {
-                    tip.push_str(&format!("\nmax error {}, RMS {}", format_distance(m), format_distance(rms)));
-                }
+                let errors = series.and_then(|s| s.values.get(f).copied().flatten());
+                let tip = frame_tooltip(f, e.kind, e.len, lost.iter().find(|r| r.contains(&f)), errors, &unit);
                 resp.on_hover_text(tip);
             }
         }
