@@ -30,7 +30,8 @@ impl ViewerApp {
             // With a renderer, the paint callback draws the background itself (far cheaper).
             ui.painter().rect_filled(rect, 0.0, Color32::from_rgb(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2]));
         }
-        let original = self.original_frame();
+        // The original's frame only when a comparison shows it (it is copied for the renderer).
+        let original = if self.settings.compare == Compare::Decoded { None } else { self.original_frame() };
         let compare = if original.is_some() { self.settings.compare } else { Compare::Decoded };
         let views: Vec<Rect> = if compare == Compare::Split {
             let mid = rect.center().x;
