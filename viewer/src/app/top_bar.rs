@@ -76,6 +76,8 @@ impl ViewerApp {
                 ui.spinner();
                 ui.label("choosing a file…");
             }
+            ui.toggle_value(&mut self.settings.side_panel, "side panel")
+                .on_hover_text("show / hide the side panel (P)");
             if ui.button("? keys").on_hover_text("every key (? or F1)").clicked() {
                 self.show_help = !self.show_help;
             }
