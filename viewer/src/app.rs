@@ -1,26 +1,37 @@
 //! The eframe application: file handling, panels, input, and the 3D view's paint callback.
 
+//!
+//! Each panel's drawing sits in its own file below `app/`, as `impl ViewerApp` blocks: [`top_bar`],
+//! [`transport`] (the bottom panel), [`side_panel`], [`view_3d`] and [`screenshot`].
+
+mod errors;
+mod screenshot;
+mod side_panel;
+mod top_bar;
+mod transport;
+mod view_3d;
+
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use egui::{Color32, Key, PointerButton, Rect, Sense, Stroke, Vec2};
-use hymesh::{Animation, Decoder, FrameKind};
+use egui::{Color32, Key};
+use hymesh::{Animation, Decoder};
 
-use crate::colormap::{format_distance, legend_ticks, ColorMap};
-use crate::playback::{next_key, prev_key, Playback, SPEED_RANGE};
-use crate::renderer::{MeshRenderer, ViewCallback, ViewParams, BACKGROUND};
-use crate::scene::{frame_colors, scene_frame, ColorOptions, FrameErrorSummary};
-use crate::settings::Settings;
+use crate::camera::View;
+use crate::colormap::ColorMap;
+use crate::playback::{next_key, prev_key, PlayMeter, Playback};
+use crate::renderer::MeshRenderer;
+use crate::scene::{frame_colors, ColorOptions, FrameErrorSummary};
+use crate::settings::{Compare, Settings};
 use crate::stream::StreamInfo;
-use crate::timeline::{frame_at, frame_at_plot_x, frame_span, kind_color, kind_runs};
-use crate::worker::{DecodedFrame, FrameSource, Window};
+use crate::worker::{DecodedFrame, FrameSource, SnapshotOptions, Window};
+use errors::ErrorSeries;
+use screenshot::Screenshot;
 
 /// Samples per pixel of the window (eframe's multisampling); the renderer's pipelines match it.
 pub const MSAA_SAMPLES: u16 = 4;
-/// Height of the bytes-per-frame plot, in points.
-const PLOT_HEIGHT: f32 = 130.0;
 /// Depth bits asked of eframe: a [`crate::renderer::DEPTH_FORMAT`] buffer.
 pub const DEPTH_BITS: u8 = 32;
 
@@ -41,25 +52,85 @@ pub struct Launch {
     pub wireframe: Option<bool>,
     pub highlight: Option<f32>,
     pub colormap: Option<ColorMap>,
+    pub compare: Option<Compare>,
     /// Neither read nor write the saved settings (screenshot runs).
     pub no_persist: bool,
     /// Samples per pixel of the window; must be what eframe was given as `multisampling`.
     pub msaa: u32,
+    /// Set when a `--screenshot` run fails (the stream did not open, or the PNG was not saved): the
+    /// process then exits with an error.
+    pub failure: Arc<Mutex<Option<String>>>,
 }
+
+/// Normals of one of the original's frames: (original id, frame, normals).
+type OriginalNormals = (u64, usize, Arc<Vec<[f32; 3]>>);
 
 struct Document {
     info: StreamInfo,
     source: FrameSource,
     mesh_id: u64,
+    /// The stream's bytes (for the error series' own decoder).
+    bytes: Arc<Vec<u8>>,
     /// The bytes-per-frame picture (see [`crate::timeline::bytes_image`]) and its largest frame.
     bytes_plot: Option<(egui::TextureHandle, usize)>,
 }
 
-enum Original {
-    None,
-    Loading { path: PathBuf, rx: Receiver<Result<Animation, String>> },
-    Loaded { path: PathBuf, anim: Arc<Animation>, id: u64 },
-    Failed { path: PathBuf, error: String },
+/// The original animation: the one loaded (kept while another loads, and when that one fails),
+/// the one loading, and the last failure.
+#[derive(Default)]
+pub struct OriginalSlot {
+    loaded: Option<LoadedOriginal>,
+    loading: Option<(PathBuf, Receiver<Result<Animation, String>>)>,
+    error: Option<String>,
+}
+
+struct LoadedOriginal {
+    path: PathBuf,
+    anim: Arc<Animation>,
+    id: u64,
+}
+
+impl OriginalSlot {
+    /// A load of `path` has started; its answer comes on `rx`.
+    fn start(&mut self, path: PathBuf, rx: Receiver<Result<Animation, String>>) {
+        self.loading = Some((path, rx));
+        self.error = None;
+    }
+
+    /// Takes a finished load: on success it replaces the loaded original (returns true), on
+    /// failure the loaded one stays and the error is kept to show.
+    fn poll(&mut self, id: impl FnOnce() -> u64) -> bool {
+        let Some((path, rx)) = &self.loading else { return false };
+        let r = match rx.try_recv() {
+            Ok(r) => r,
+            Err(TryRecvError::Empty) => return false,
+            Err(TryRecvError::Disconnected) => Err("the loading thread stopped".into()),
+        };
+        let path = path.clone();
+        self.loading = None;
+        match r {
+            Ok(anim) => {
+                self.loaded = Some(LoadedOriginal { path, anim: Arc::new(anim), id: id() });
+                true
+            }
+            Err(e) => {
+                let kept = match &self.loaded {
+                    Some(l) => format!(" (still showing {})", l.path.display()),
+                    None => String::new(),
+                };
+                self.error = Some(format!("original {}: {e}{kept}", path.display()));
+                false
+            }
+        }
+    }
+
+    fn clear(&mut self) {
+        *self = OriginalSlot::default();
+    }
+
+    fn is_empty(&self) -> bool {
+        self.loaded.is_none() && self.loading.is_none() && self.error.is_none()
+    }
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -77,30 +148,21 @@ struct Colors {
     summary: Option<FrameErrorSummary>,
 }
 
-/// Counts how playback keeps up: frames shown while playing, and those shown late because the
-/// worker had not decoded them yet.
-#[derive(Default)]
-struct PlayMeter {
-    shown: usize,
-    late: usize,
-    seconds: f64,
-    last_shown: Option<usize>,
-}
-
-struct Screenshot {
-    path: PathBuf,
-    delay: f64,
-    started: Option<f64>,
-    ready_frames: u32,
-    requested: bool,
-    done: Arc<Mutex<Option<Result<(), String>>>>,
-}
-
 pub struct ViewerApp {
     settings: Settings,
     doc: Option<Document>,
     open_error: Option<String>,
-    original: Original,
+    original: OriginalSlot,
+    /// Per-frame max and RMS error of the open stream against the original.
+    errors: Option<ErrorSeries>,
+    /// Normals of the original's frame on screen (A/B and split views): (original id, frame, normals).
+    original_normals: Option<OriginalNormals>,
+    /// The vertex under the pointer in the 3D view and its error.
+    hover: Option<(usize, f64)>,
+    /// A one-line message (what was saved, where), shown in the top bar.
+    status: Option<String>,
+    show_help: bool,
+
     playback: Playback,
     shown: Option<Arc<DecodedFrame>>,
     colors: Option<Colors>,
@@ -110,7 +172,7 @@ pub struct ViewerApp {
     mesh_path: Option<PathBuf>,
     has_renderer: bool,
     last_time: Option<f64>,
-    frame_pending: bool,
+    frame_pending: Framing,
     meter: PlayMeter,
     ui_fps: f64,
     screenshot: Option<Screenshot>,
@@ -118,6 +180,13 @@ pub struct ViewerApp {
     persist: bool,
     /// A file dialog open on its own thread (the UI keeps running): what it is for, and its answer.
     dialog: Option<(Pick, Receiver<Option<PathBuf>>)>,
+    /// The window title last set.
+    title: String,
+    /// The screenshot button's result: the file saved, or why not.
+    saved: Arc<Mutex<Option<Result<PathBuf, String>>>>,
+    /// Where the followed mesh's centre was (follow mode).
+    follow_center: Option<glam::Vec3>,
+    failure: Arc<Mutex<Option<String>>>,
 }
 
 /// What a file dialog picks.
@@ -131,7 +200,27 @@ impl ViewerApp {
     /// Creates the app: installs the renderer in egui-wgpu's callback resources and opens what
     /// the command line names.
     pub fn new(cc: &eframe::CreationContext<'_>, launch: Launch) -> ViewerApp {
-        let mut settings = if launch.no_persist { Settings::default() } else { Settings::from_storage(cc.storage) };
+        let has_renderer = if let Some(rs) = &cc.wgpu_render_state {
+            let r = MeshRenderer::new(&rs.device, rs.target_format, launch.msaa.max(1));
+            rs.renderer.write().callback_resources.insert(r);
+            true
+        } else {
+            false
+        };
+        ViewerApp::with_context(&cc.egui_ctx, cc.storage, has_renderer, launch)
+    }
+
+    /// Creates the app on an egui context (eframe's, or a bare one in tests), with the saved
+    /// settings of `storage`; `has_renderer`: whether a [`MeshRenderer`] is installed in the
+    /// context's paint callback resources.
+    pub fn with_context(
+        ctx: &egui::Context,
+        storage: Option<&dyn eframe::Storage>,
+        has_renderer: bool,
+        launch: Launch,
+    ) -> ViewerApp {
+        let mut settings = if launch.no_persist { Settings::default() } else { Settings::from_storage(storage) };
+
         if let Some(w) = launch.wireframe {
             settings.wireframe = w;
         }
@@ -142,20 +231,21 @@ impl ViewerApp {
         if let Some(m) = launch.colormap {
             settings.colormap = m;
         }
-        let has_renderer = if let Some(rs) = &cc.wgpu_render_state {
-            let r = MeshRenderer::new(&rs.device, rs.target_format, launch.msaa.max(1));
-            rs.renderer.write().callback_resources.insert(r);
-            true
-        } else {
-            false
-        };
-        let ctx = cc.egui_ctx.clone();
+        if let Some(c) = launch.compare {
+            settings.compare = c;
+        }
+        let ctx = ctx.clone();
         let mut app = ViewerApp {
             playback: Playback::new(1, 30.0),
             settings,
             doc: None,
             open_error: (!has_renderer).then(|| "no wgpu renderer: the 3D view is unavailable".to_owned()),
-            original: Original::None,
+            original: OriginalSlot::default(),
+            errors: None,
+            original_normals: None,
+            hover: None,
+            status: None,
+            show_help: false,
             shown: None,
             colors: None,
             ids: 0,
@@ -164,7 +254,7 @@ impl ViewerApp {
             mesh_path: launch.mesh.clone(),
             has_renderer,
             last_time: None,
-            frame_pending: false,
+            frame_pending: Framing::None,
             meter: PlayMeter::default(),
             ui_fps: 0.0,
             screenshot: launch.screenshot.clone().map(|path| Screenshot {
@@ -178,6 +268,10 @@ impl ViewerApp {
             notify: Arc::new(move || ctx.request_repaint()),
             persist: !launch.no_persist,
             dialog: None,
+            title: String::new(),
+            saved: Arc::new(Mutex::new(None)),
+            follow_center: None,
+            failure: Arc::clone(&launch.failure),
         };
         if let Some(p) = &launch.stream {
             app.open_stream(p);
@@ -186,6 +280,11 @@ impl ViewerApp {
             app.load_original(p);
         }
         if let Some(f) = launch.frame {
+            let n = app.playback.frame_count();
+            if app.doc.is_some() && f >= n {
+                app.status = Some(format!("--frame {f}: the stream has frames 0 to {}; showing {}", n - 1, n - 1));
+                eprintln!("hymesh-viewer: --frame {f}: the stream has frames 0 to {}; showing frame {}", n - 1, n - 1);
+            }
             app.playback.seek(f);
         }
         if launch.play {
@@ -200,9 +299,15 @@ impl ViewerApp {
     }
 
     /// Opens a `.hym`; on failure keeps what was open and shows the decoder's error.
+    ///
+    /// The stream is opened tolerantly ([`Decoder::new_tolerant`]): frames lost to damage are marked
+    /// on the timeline and skipped by playback, and the rest plays.
     pub fn open_stream(&mut self, path: &Path) {
         self.stream_text = path.display().to_string();
-        let dec = match Decoder::open(path) {
+        let opened = std::fs::read(path)
+            .map_err(|e| e.to_string())
+            .and_then(|b| Decoder::new_tolerant(b.clone()).map(|d| (d, b)).map_err(|e| e.to_string()));
+        let (dec, bytes) = match opened {
             Ok(d) => d,
             Err(e) => {
                 self.open_error = Some(format!("cannot open {}: {e}", path.display()));
@@ -211,18 +316,29 @@ impl ViewerApp {
         };
         let info = StreamInfo::from_decoder(&dec, Some(path.to_path_buf()));
         let notify = Arc::clone(&self.notify);
-        let source = FrameSource::spawn(dec, Window::default(), Box::new(move || notify()));
+        let bytes = Arc::new(bytes);
+        let source = FrameSource::with_snapshots(
+            dec,
+            bytes.to_vec(),
+            Window::default(),
+            SnapshotOptions::default(),
+            Box::new(move || notify()),
+        );
         let mut pb = Playback::new(info.frame_count(), info.frame_rate());
         pb.set_speed(self.settings.speed);
         pb.looping = self.settings.looping;
         self.playback = pb;
         let canonical = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
-        self.frame_pending = self.settings.last_file.as_deref() != Some(canonical.as_path());
+        if self.settings.last_file.as_deref() != Some(canonical.as_path()) {
+            self.frame_pending = Framing::Current;
+        }
+        self.settings.remember(&canonical);
         self.settings.last_file = Some(canonical);
         let mesh_id = self.next_id();
-        self.doc = Some(Document { info, source, mesh_id, bytes_plot: None });
+        self.doc = Some(Document { info, source, mesh_id, bytes, bytes_plot: None });
         self.shown = None;
         self.colors = None;
+        self.errors = None;
         self.meter = PlayMeter::default();
         self.open_error = None;
     }
@@ -238,7 +354,7 @@ impl ViewerApp {
             let _ = tx.send(r);
             notify();
         });
-        self.original = Original::Loading { path: path.to_path_buf(), rx };
+        self.original.start(path.to_path_buf(), rx);
     }
 
     /// Opens the desktop's file dialog on its own thread, so that playback and redraws go on: rfd
@@ -282,25 +398,40 @@ impl ViewerApp {
     }
 
     fn poll_original(&mut self) {
-        if let Original::Loading { path, rx } = &self.original {
-            let path = path.clone();
-            match rx.try_recv() {
-                Ok(Ok(anim)) => {
-                    let id = self.next_id();
-                    self.original = Original::Loaded { path, anim: Arc::new(anim), id };
-                }
-                Ok(Err(error)) => self.original = Original::Failed { path, error },
-                Err(TryRecvError::Empty) => {}
-                Err(TryRecvError::Disconnected) => {
-                    self.original = Original::Failed { path, error: "the loading thread stopped".into() }
+        let mut ids = self.ids;
+        if self.original.poll(|| {
+            ids += 1;
+            ids
+        }) {
+            self.errors = None;
+            self.original_normals = None;
+            if let Some(l) = &self.original.loaded {
+                if let Ok(c) = l.path.canonicalize() {
+                    self.settings.remember(&c);
                 }
             }
         }
+        self.ids = ids;
+    }
+
+    /// Whether an original is loaded or loading (the top bar's Clear button).
+    pub fn has_original(&self) -> bool {
+        !self.original.is_empty()
+    }
+
+    /// Whether an original is being read.
+    pub fn original_loading(&self) -> bool {
+        self.original.loading.is_some()
+    }
+
+    /// The path of the loaded original, if any.
+    pub fn original_path(&self) -> Option<&Path> {
+        self.original.loaded.as_ref().map(|l| l.path.as_path())
     }
 
     /// The original, when it is loaded and fits the open stream; otherwise why not.
     fn matching_original(&self) -> Result<(&Arc<Animation>, u64), String> {
-        let Original::Loaded { anim, id, .. } = &self.original else {
+        let Some(LoadedOriginal { anim, id, .. }) = &self.original.loaded else {
             return Err(String::new());
         };
         let Some(doc) = &self.doc else {
@@ -339,6 +470,7 @@ impl ViewerApp {
 
     fn seek(&mut self, f: usize) {
         self.playback.seek(f);
+        self.meter.interrupt();
     }
 
     fn handle_keys(&mut self, ctx: &egui::Context) {
@@ -347,41 +479,91 @@ impl ViewerApp {
         }
         let keys = self.doc.as_ref().map(|d| d.info.keys.clone()).unwrap_or_default();
         let n = self.playback.frame_count();
-        ctx.input_mut(|i| {
-            let big = i.modifiers.shift;
-            if i.consume_key(egui::Modifiers::NONE, Key::Space) {
-                self.playback.toggle();
+        let events = ctx.input(|i| i.events.clone());
+        let presses = |k: Key| key_presses(&events, k);
+        for _ in 0..presses(Key::Space).total() {
+            self.playback.toggle();
+            self.meter.interrupt();
+        }
+        // Every press counts: ten quick presses within one frame step ten frames.
+        let (r, l) = (presses(Key::ArrowRight), presses(Key::ArrowLeft));
+        let steps = (r.plain + 10 * r.shifted) as i64 - (l.plain + 10 * l.shifted) as i64;
+        if r.total() + l.total() > 0 {
+            self.playback.step(steps);
+        }
+        for _ in 0..presses(Key::PageDown).total() + presses(Key::ArrowDown).total() {
+            let f = next_key(&keys, self.playback.frame());
+            self.seek(f);
+        }
+        for _ in 0..presses(Key::PageUp).total() + presses(Key::ArrowUp).total() {
+            let f = prev_key(&keys, self.playback.frame());
+            self.seek(f);
+        }
+        if presses(Key::Home).total() > 0 {
+            self.seek(0);
+        }
+        if presses(Key::End).total() > 0 {
+            self.seek(n - 1);
+        }
+        let toggled = |k: Key| presses(k).total() % 2 == 1;
+        if presses(Key::F).total() > 0 {
+            self.frame_pending = Framing::Current;
+        }
+        if presses(Key::A).total() > 0 {
+            self.frame_pending = Framing::Animation;
+        }
+        if toggled(Key::W) {
+            self.settings.wireframe = !self.settings.wireframe;
+        }
+        if toggled(Key::H) {
+            self.settings.heatmap = !self.settings.heatmap;
+        }
+        if toggled(Key::L) {
+            self.settings.flat = !self.settings.flat;
+        }
+        if toggled(Key::C) {
+            self.settings.follow = !self.settings.follow;
+        }
+        if toggled(Key::G) {
+            self.settings.grid = !self.settings.grid;
+        }
+        if toggled(Key::O) {
+            self.settings.compare =
+                if self.settings.compare == Compare::Original { Compare::Decoded } else { Compare::Original };
+        }
+        if toggled(Key::S) {
+            self.settings.compare =
+                if self.settings.compare == Compare::Split { Compare::Decoded } else { Compare::Split };
+        }
+        if toggled(Key::Y) {
+            self.settings.compare =
+                if self.settings.compare == Compare::Ghost { Compare::Decoded } else { Compare::Ghost };
+        }
+        if toggled(Key::P) {
+            self.settings.side_panel = !self.settings.side_panel;
+        }
+        for (k, view) in [(Key::Num1, View::Front), (Key::Num3, View::Side), (Key::Num7, View::Top)] {
+            if presses(k).total() > 0 {
+                self.settings.camera.set_view(view);
             }
-            if i.key_pressed(Key::ArrowRight) {
-                self.playback.step(if big { 10 } else { 1 });
-            }
-            if i.key_pressed(Key::ArrowLeft) {
-                self.playback.step(if big { -10 } else { -1 });
-            }
-            if i.key_pressed(Key::PageDown) || i.key_pressed(Key::ArrowDown) {
-                let f = next_key(&keys, self.playback.frame());
-                self.playback.seek(f);
-            }
-            if i.key_pressed(Key::PageUp) || i.key_pressed(Key::ArrowUp) {
-                let f = prev_key(&keys, self.playback.frame());
-                self.playback.seek(f);
-            }
-            if i.key_pressed(Key::Home) {
-                self.playback.seek(0);
-            }
-            if i.key_pressed(Key::End) {
-                self.playback.seek(n - 1);
-            }
-            if i.key_pressed(Key::F) {
-                self.frame_pending = true;
-            }
-            if i.key_pressed(Key::W) {
-                self.settings.wireframe = !self.settings.wireframe;
-            }
-            if i.key_pressed(Key::H) {
-                self.settings.heatmap = !self.settings.heatmap;
-            }
-        });
+        }
+        if presses(Key::X).total() > 0 {
+            self.go_to_worst();
+        }
+        if (presses(Key::F1).total() + presses(Key::Questionmark).total()) % 2 == 1 {
+            self.show_help = !self.show_help;
+        }
+        if presses(Key::Escape).total() > 0 {
+            self.show_help = false;
+        }
+    }
+
+    /// Seeks to the frame with the largest error (needs the error series).
+    fn go_to_worst(&mut self) {
+        if let Some(f) = self.errors.as_ref().and_then(|e| e.worst()).map(|w| w.0) {
+            self.playback.pause();
+            self.seek(f);
+        }
     }
 
     /// Advances the clock, tells the worker, picks the frame to show, and colours it.
@@ -392,33 +574,29 @@ impl ViewerApp {
             self.ui_fps = if self.ui_fps > 0.0 { 0.9 * self.ui_fps + 0.1 / dt } else { 1.0 / dt };
         }
         let was_playing = self.playback.playing;
-        self.playback.tick(dt);
+        let passed = self.playback.tick_frames(dt);
         let Some(doc) = &self.doc else { return };
+        // Frames lost to damage are played over, not waited for.
+        self.playback.skip_lost(&doc.source.lost());
         let want = self.playback.frame();
         doc.source.request(want, self.playback.looping);
         if was_playing {
             self.meter.seconds += dt.min(crate::playback::MAX_TICK);
         }
-        match doc.source.get(want) {
+        let got = doc.source.get(want);
+        if self.playback.playing && !self.meter.is_current(want) {
+            self.meter.entered(want, passed, got.is_some());
+        }
+        match got {
             Some(f) => {
-                if self.playback.playing && self.meter.last_shown != Some(want) {
-                    self.meter.shown += 1;
-                    self.meter.last_shown = Some(want);
-                }
+                self.meter.shown(want);
                 self.shown = Some(f)
             }
             None => {
-                if self.playback.playing && self.meter.last_shown != Some(want) {
-                    self.meter.late += 1;
-                    self.meter.last_shown = Some(want);
-                }
                 if self.shown.is_none() {
                     self.shown = doc.source.nearest_before(want);
                 }
             }
-        }
-        if doc.source.error(want).is_some() {
-            self.playback.pause();
         }
         let Some(shown) = self.shown.clone() else {
             return;
@@ -435,562 +613,152 @@ impl ViewerApp {
             let id = self.next_id();
             self.colors = Some(Colors { key, id, colors: Arc::new(colors), summary });
         }
-    }
-
-    fn top_bar(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal(|ui| {
-            ui.label("Stream");
-            let r = ui.add(
-                egui::TextEdit::singleline(&mut self.stream_text).hint_text("path to a .hym file").desired_width(320.0),
-            );
-            let enter = r.lost_focus() && ui.input(|i| i.key_pressed(Key::Enter));
-            if ui.button("Open").clicked() || enter {
-                let p = PathBuf::from(self.stream_text.trim());
-                self.open_stream(&p);
-            }
-            let free = self.dialog.is_none();
-            if ui.add_enabled(free, egui::Button::new("Browse…")).on_hover_text("choose a .hym file").clicked() {
-                self.browse(Pick::Stream);
-            }
-            ui.separator();
-            ui.label("Original");
-            let r = ui.add(
-                egui::TextEdit::singleline(&mut self.original_text)
-                    .hint_text(".pc2 (NAME.obj beside it) or OBJ folder")
-                    .desired_width(320.0),
-            );
-            let enter = r.lost_focus() && ui.input(|i| i.key_pressed(Key::Enter));
-            if ui.button("Load").clicked() || enter {
-                let p = PathBuf::from(self.original_text.trim());
-                self.load_original(&p);
-            }
-            if ui
-                .add_enabled(free, egui::Button::new("Browse…"))
-                .on_hover_text("choose a .pc2, .obj, .gltf or .glb file")
-                .clicked()
-            {
-                self.browse(Pick::Original);
-            }
-            if !free {
-                ui.spinner();
-                ui.label("choosing a file…");
-            }
-            if !matches!(self.original, Original::None) && ui.button("Clear").clicked() {
-                self.original = Original::None;
-            }
-            ui.label(egui::RichText::new("or drop files on the window").weak());
-        });
-        if let Some(e) = &self.open_error {
-            ui.colored_label(Color32::from_rgb(255, 110, 100), e);
-        }
-        match &self.original {
-            Original::Loading { path, .. } => {
-                ui.horizontal(|ui| {
-                    ui.spinner();
-                    ui.label(format!("reading {}", path.display()));
-                });
-            }
-            Original::Failed { path, error } => {
-                ui.colored_label(Color32::from_rgb(255, 110, 100), format!("original {}: {error}", path.display()));
-            }
-            Original::Loaded { path, anim, .. } => match self.matching_original() {
-                Err(e) if !e.is_empty() => {
-                    ui.colored_label(Color32::from_rgb(255, 110, 100), format!("original {}: {e}", path.display()));
-                }
-                _ => {
-                    ui.label(
-                        egui::RichText::new(format!(
-                            "original {}: {} vertices × {} frames",
-                            path.display(),
-                            anim.vertex_count(),
-                            anim.frame_count()
-                        ))
-                        .weak(),
-                    );
-                }
-            },
-            Original::None => {}
-        }
-    }
-
-    fn transport(&mut self, ui: &mut egui::Ui) {
-        let keys = self.doc.as_ref().map(|d| d.info.keys.clone()).unwrap_or_default();
-        let n = self.playback.frame_count();
-        ui.horizontal(|ui| {
-            if ui.button("|<").on_hover_text("previous key frame (Page Up)").clicked() {
-                let f = prev_key(&keys, self.playback.frame());
-                self.seek(f);
-            }
-            if ui.button("<").on_hover_text("step back (Left)").clicked() {
-                self.playback.step(-1);
-            }
-            let label = if self.playback.playing { "Pause" } else { " Play " };
-            if ui.button(label).on_hover_text("play / pause (Space)").clicked() {
-                self.playback.toggle();
-            }
-            if ui.button(">").on_hover_text("step forward (Right)").clicked() {
-                self.playback.step(1);
-            }
-            if ui.button(">|").on_hover_text("next key frame (Page Down)").clicked() {
-                let f = next_key(&keys, self.playback.frame());
-                self.seek(f);
-            }
-            let mut looping = self.playback.looping;
-            if ui.checkbox(&mut looping, "loop").changed() {
-                self.playback.looping = looping;
-                self.settings.looping = looping;
-            }
-            let mut speed = self.playback.speed();
-            ui.label("speed");
-            if ui
-                .add(
-                    egui::Slider::new(&mut speed, SPEED_RANGE.0..=SPEED_RANGE.1)
-                        .logarithmic(true)
-                        .suffix("×")
-                        .max_decimals(2),
-                )
-                .changed()
-            {
-                self.playback.set_speed(speed);
-                self.settings.speed = self.playback.speed();
-            }
-            ui.label(format!("{:.1} fps", self.playback.effective_fps()));
-            ui.separator();
-            let mut f = self.playback.frame();
-            ui.spacing_mut().slider_width = (ui.available_width() - 90.0).max(100.0);
-            if ui
-                .add(egui::Slider::new(&mut f, 0..=n.saturating_sub(1)).text(format!("/ {}", n.saturating_sub(1))))
-                .changed()
-            {
-                self.seek(f);
-            }
-        });
-    }
-
-    fn timeline(&mut self, ui: &mut egui::Ui) {
-        let Some(doc) = &mut self.doc else { return };
-        let mut seek_to = None;
-        let n = doc.info.frame_count();
-        let current = self.playback.frame();
-        let kinds: Vec<FrameKind> = doc.info.frames.iter().map(|e| e.kind).collect();
-        let cached = doc.source.cached();
-
-        // The kind strip, with the decoded-ahead frames underneath and the playhead.
-        let width = ui.available_width();
-        let (rect, resp) = ui.allocate_exact_size(Vec2::new(width, 22.0), Sense::click_and_drag());
-        let p = ui.painter_at(rect);
-        let strip = Rect::from_min_max(rect.min, egui::pos2(rect.max.x, rect.min.y + 16.0));
-        p.rect_filled(rect, 2.0, Color32::from_gray(30));
-        for (a, b, k) in kind_runs(&kinds) {
-            let (x0, _) = frame_span(a, strip.left(), strip.width(), n);
-            let (_, x1) = frame_span(b - 1, strip.left(), strip.width(), n);
-            p.rect_filled(Rect::from_x_y_ranges(x0..=x1, strip.y_range()), 0.0, kind_color(k));
-        }
-        for &f in &cached {
-            let (x0, x1) = frame_span(f, strip.left(), strip.width(), n);
-            p.rect_filled(
-                Rect::from_x_y_ranges(x0..=x1.max(x0 + 1.0), strip.bottom() + 2.0..=rect.bottom()),
-                0.0,
-                Color32::from_gray(150),
-            );
-        }
-        let (x0, x1) = frame_span(current, strip.left(), strip.width(), n);
-        let xc = (x0 + x1) / 2.0;
-        p.line_segment([egui::pos2(xc, rect.top()), egui::pos2(xc, rect.bottom())], Stroke::new(2.0, Color32::WHITE));
-        if let Some(pos) = resp.interact_pointer_pos() {
-            if resp.clicked() || resp.dragged() {
-                seek_to = frame_at(pos.x, strip.left(), strip.width(), n);
-            }
-        }
-        if let Some(pos) = resp.hover_pos() {
-            if let Some(f) = frame_at(pos.x, strip.left(), strip.width(), n) {
-                let e = doc.info.frames[f];
-                resp.on_hover_text(format!("frame {f}: {} ({} bytes)", e.kind.name(), e.len));
-            }
-        }
-
-        // Bytes per frame: one picture, made once per stream.
-        let (texture, top) = doc
-            .bytes_plot
-            .get_or_insert_with(|| {
-                let frames: Vec<(FrameKind, usize)> =
-                    doc.info.frames.iter().map(|e| (e.kind, e.len as usize)).collect();
-                let max_side = ui.ctx().input(|i| i.max_texture_side).max(1);
-                let (w, px, top) = crate::timeline::bytes_image(&frames, max_side);
-                let image = egui::ColorImage::new([w, crate::timeline::BYTES_IMAGE_ROWS], px);
-                (ui.ctx().load_texture("bytes per frame", image, egui::TextureOptions::NEAREST), top)
-            })
-            .clone();
-        let top = top.max(1) as f64;
-        let present: Vec<FrameKind> = [FrameKind::Key, FrameKind::Octree, FrameKind::Delta, FrameKind::Predict]
-            .into_iter()
-            .filter(|k| kinds.contains(k))
-            .collect();
-        let resp = egui_plot::Plot::new("bytes per frame")
-            .height(PLOT_HEIGHT)
-            .allow_zoom(false)
-            .allow_drag(false)
-            .allow_scroll(false)
-            .allow_boxed_zoom(false)
-            .allow_double_click_reset(false)
-            .include_y(0.0)
-            .include_y(top)
-            .include_x(-0.5)
-            .include_x(n as f64 - 0.5)
-            .y_axis_label("bytes")
-            .legend(egui_plot::Legend::default().position(egui_plot::Corner::RightTop))
-            // No background fill: on a software rasterizer each filled area is shaded pixel by pixel.
-            .show_background(false)
-            .show(ui, |pu| {
-                pu.image(egui_plot::PlotImage::new(
-                    "",
-                    texture.id(),
-                    egui_plot::PlotPoint::new(n as f64 / 2.0 - 0.5, top / 2.0),
-                    Vec2::new(n as f32, top as f32),
-                ));
-                // One invisible bar per kind, for the legend's entries.
-                for k in present {
-                    let bar = egui_plot::Bar::new(0.0, 0.0).width(0.0).stroke(Stroke::NONE);
-                    pu.bar_chart(egui_plot::BarChart::new(k.name(), vec![bar]).color(kind_color(k)));
-                }
-                pu.vline(egui_plot::VLine::new("current frame", current as f64).color(Color32::WHITE).width(1.5));
-                pu.pointer_coordinate()
-            });
-        if resp.response.clicked() || resp.response.dragged() {
-            seek_to = resp.inner.and_then(|p| frame_at_plot_x(p.x, n)).or(seek_to);
-        }
-        if let Some(f) = seek_to {
-            self.seek(f);
-        }
-    }
-
-    fn side_panel(&mut self, ui: &mut egui::Ui) {
-        egui::ScrollArea::vertical().show(ui, |ui| {
-            ui.heading("Stream");
-            if let Some(doc) = &self.doc {
-                let i = &doc.info;
-                let (k, o, d, p) = i.kind_counts();
-                let st = doc.source.stats();
-                egui::Grid::new("stats").num_columns(2).striped(true).show(ui, |ui| {
-                    let name = i
-                        .path
-                        .as_ref()
-                        .and_then(|p| p.file_name())
-                        .map(|n| n.to_string_lossy().into_owned())
-                        .unwrap_or_default();
-                    ui.label("file");
-                    ui.label(name);
-                    ui.end_row();
-                    ui.label("vertices");
-                    ui.label(i.vertex_count().to_string());
-                    ui.end_row();
-                    ui.label("triangles");
-                    ui.label(i.triangles.len().to_string());
-                    ui.end_row();
-                    ui.label("frames");
-                    ui.label(format!("{}  (key {k}, octree {o}, delta {d}, predict {p})", i.frame_count()));
-                    ui.end_row();
-                    ui.label("frame rate");
-                    match i.header.frame_rate {
-                        Some(r) if (r as f64 - i.frame_rate()).abs() < 1e-6 => ui.label(format!("{r:.2} fps")),
-                        Some(r) => ui
-                            .label(format!("{:.0} fps (stream says {r:.2}: not a playback rate)", i.frame_rate()))
-                            .on_hover_text(
-                                "PC2 caches store the sample interval in frames, which the stream keeps as 1/interval",
-                            ),
-                        None => ui.label(format!("{:.0} fps (assumed)", i.frame_rate())),
-                    };
-                    ui.end_row();
-                    ui.label("threshold T");
-                    ui.label(format!("{}  ({:.3} % of extent)", format_distance(i.threshold()), i.threshold_percent()));
-                    ui.end_row();
-                    ui.label("file size");
-                    ui.label(format_bytes(i.stream_len));
-                    ui.end_row();
-                    ui.label("ratio");
-                    ui.label(format!("{:.1} : 1", i.ratio()));
-                    ui.end_row();
-                    ui.label("bits / vertex / frame");
-                    ui.label(format!("{:.3}", i.bits_per_vertex_frame()));
-                    ui.end_row();
-                    ui.label("decode speed");
-                    if st.frames > 0 {
-                        let fps = st.frames_per_second();
-                        ui.label(format!(
-                            "{fps:.0} frames/s, {:.1} Mvert/s ({} seeks)",
-                            fps * i.vertex_count() as f64 / 1e6,
-                            st.seeks
-                        ));
-                    } else {
-                        ui.label("–");
-                    }
-                    ui.end_row();
-                    if self.playback.playing {
-                        ui.label("display");
-                        ui.label(format!("{:.0} fps", self.ui_fps));
-                        ui.end_row();
-                    }
-                    if self.meter.shown + self.meter.late > 0 {
-                        ui.label("played");
-                        ui.label(format!("{} frames on time, {} late", self.meter.shown, self.meter.late));
-                        ui.end_row();
-                    }
-                });
-            } else {
-                ui.label("No stream open. Give a .hym on the command line, type its path above, or drop it here.");
-            }
-
-            ui.separator();
-            ui.heading("Error");
-            self.error_section(ui);
-
-            ui.separator();
-            ui.heading("View");
-            ui.checkbox(&mut self.settings.wireframe, "wireframe (W)");
-            if ui.button("frame the mesh (F)").clicked() {
-                self.frame_pending = true;
-            }
-            ui.add_space(6.0);
-            ui.label(
-                egui::RichText::new(
-                    "drag: orbit · right/middle drag or shift+drag: pan · wheel: zoom\n\
-                     Space: play/pause · Left/Right: step (shift: 10) · PgUp/PgDn or Up/Down: key frames · Home/End",
-                )
-                .weak()
-                .small(),
-            );
-        });
-    }
-
-    fn error_section(&mut self, ui: &mut egui::Ui) {
-        let Some(doc) = &self.doc else {
-            ui.label("–");
-            return;
-        };
-        let t = doc.info.threshold();
-        if self.matching_original().is_err() {
-            ui.label("Load the original (--original INPUT, the field above, or drop it) to see each vertex's error.");
-            return;
-        }
-        ui.checkbox(&mut self.settings.heatmap, "heatmap (H)");
-        egui::ComboBox::from_label("colour map").selected_text(self.settings.colormap.name()).show_ui(ui, |ui| {
-            for m in ColorMap::ALL {
-                ui.selectable_value(&mut self.settings.colormap, m, m.name());
-            }
-        });
-        legend(ui, self.settings.colormap, t);
-        if let Some(s) = self.colors.as_ref().and_then(|c| c.summary) {
-            egui::Grid::new("errors").num_columns(2).show(ui, |ui| {
-                ui.label("max error");
-                ui.label(format!("{}  ({:.1} % of T)", format_distance(s.max), 100.0 * s.max / t));
-                ui.end_row();
-                ui.label("RMS error");
-                ui.label(format!("{}  ({:.1} % of T)", format_distance(s.rms), 100.0 * s.rms / t));
-                ui.end_row();
-                ui.label("above T");
-                if s.above_threshold == 0 {
-                    ui.label("none (as guaranteed)");
-                } else {
-                    ui.colored_label(Color32::from_rgb(255, 110, 100), format!("{} vertices!", s.above_threshold));
-                }
-                ui.end_row();
-            });
-            ui.checkbox(&mut self.settings.highlight, "highlight vertices above");
-            ui.add(egui::Slider::new(&mut self.settings.highlight_fraction, 0.0..=1.0).text("× T"));
-            ui.label(format!(
-                "{} of {} vertices above {} ({:.0} % of T)",
-                s.above_fraction,
-                doc.info.vertex_count(),
-                format_distance(self.settings.highlight_fraction as f64 * t),
-                100.0 * self.settings.highlight_fraction
+        // The per-frame series: bounds from the start, errors too once the original matches.
+        if self.errors.as_ref().is_none_or(|e| e.key != (key.mesh_id, orig_id)) {
+            let doc = self.doc.as_ref().expect("open");
+            self.errors = Some(ErrorSeries::spawn(
+                Arc::clone(&doc.bytes),
+                doc.info.frame_count(),
+                orig,
+                (doc.mesh_id, orig_id),
+                Arc::clone(&self.notify),
             ));
         }
     }
 
-    fn view_3d(&mut self, ui: &mut egui::Ui) {
-        let (rect, resp) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
-        if !self.has_renderer {
-            // With a renderer, the paint callback draws the background itself (far cheaper).
-            ui.painter().rect_filled(rect, 0.0, Color32::from_rgb(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2]));
-        }
-        let aspect = rect.width() / rect.height().max(1.0);
-        let cam = &mut self.settings.camera;
-        let shift = ui.input(|i| i.modifiers.shift);
-        let d = resp.drag_delta();
-        if resp.dragged_by(PointerButton::Secondary)
-            || resp.dragged_by(PointerButton::Middle)
-            || (shift && resp.dragged_by(PointerButton::Primary))
-        {
-            cam.pan(d.x, d.y, rect.height());
-        } else if resp.dragged_by(PointerButton::Primary) {
-            cam.orbit(d.x, d.y);
-        }
-        if resp.hovered() {
-            let (scroll, zoom) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
-            if scroll != 0.0 {
-                cam.zoom((-scroll * 0.0025).exp());
-            }
-            if zoom != 1.0 {
-                cam.zoom(1.0 / zoom);
+    /// What the 3D view's overlay says about the frame under the playhead: its number and kind,
+    /// and whether what is on screen is that frame, one still decoding, or a stand-in for a lost one.
+    pub fn overlay_text(&self) -> Option<String> {
+        let doc = self.doc.as_ref()?;
+        let f = self.playback.frame();
+        let kind = doc.info.frames[f].kind;
+        let mut text = format!("frame {f} / {}  ·  {}", doc.info.frame_count() - 1, kind.name());
+        let shown = self.shown.as_ref().map(|s| s.index);
+        if shown != Some(f) {
+            let stale = match shown {
+                Some(s) => format!(" (showing frame {s})"),
+                None => String::new(),
+            };
+            if doc.source.error(f).is_some() {
+                text.push_str(&format!("  ·  lost{stale}"));
+            } else {
+                text.push_str(&format!("  ·  decoding…{stale}"));
             }
         }
-        if resp.double_clicked() {
-            self.frame_pending = true;
-        }
-        if self.frame_pending {
-            // Frame the frame under the playhead (not a stale one still on screen while it decodes).
-            let current = self.shown.as_ref().filter(|f| self.playback.playing || f.index == self.playback.frame());
-            if let Some((c, r)) = current.and_then(|f| crate::mesh::bounding_sphere(&f.positions)) {
-                self.settings.camera.frame(c, r, aspect);
-                self.frame_pending = false;
+        Some(text)
+    }
+
+    /// The playback state (tests, `--screenshot`).
+    pub fn playback(&self) -> &Playback {
+        &self.playback
+    }
+
+    /// The settings as they would be saved.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The error of the stream's last failed open, if any.
+    pub fn open_error(&self) -> Option<&str> {
+        self.open_error.as_deref()
+    }
+
+    /// The frame on screen, if any.
+    pub fn shown_frame(&self) -> Option<usize> {
+        self.shown.as_ref().map(|f| f.index)
+    }
+
+    /// The frame's error summary, when the original is loaded and matches.
+    pub fn error_summary(&self) -> Option<FrameErrorSummary> {
+        self.colors.as_ref().and_then(|c| c.summary)
+    }
+
+    /// Frames lost to damage in the open stream.
+    pub fn lost_frames(&self) -> Vec<std::ops::Range<usize>> {
+        self.doc.as_ref().map(|d| d.source.lost()).unwrap_or_default()
+    }
+
+    /// The per-frame error series: (frame, max, rms) of the worst frame when complete.
+    pub fn worst_frame(&self) -> Option<(usize, f64, f64)> {
+        self.errors.as_ref().filter(|e| e.complete() && e.has_errors()).and_then(|e| e.worst())
+    }
+
+    /// The unit of distances: metres for a glTF original (its format's unit), else the data's own
+    /// unnamed units.
+    fn unit_name(&self) -> String {
+        let gltf = self
+            .original_path()
+            .and_then(|p| p.extension())
+            .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
+        if gltf { "m" } else { "units" }.to_owned()
+    }
+
+    /// A file name for what is saved from frame `f`: `STEM-frame-F.EXT`.
+    fn output_path(&self, f: usize, ext: &str) -> PathBuf {
+        let stem = self
+            .doc
+            .as_ref()
+            .and_then(|d| d.info.path.as_ref())
+            .and_then(|p| p.file_stem())
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "hymesh".into());
+        PathBuf::from(format!("{stem}-frame-{f}.{ext}"))
+    }
+
+    /// The in-window screenshot button: saves the window as PNG in the working directory.
+    fn save_screenshot(&mut self, ctx: &egui::Context) {
+        let path = self.output_path(self.playback.frame(), "png");
+        let done = Arc::clone(&self.saved);
+        let ctx2 = ctx.clone();
+        ctx.request_screenshot(move |img| {
+            let r = screenshot::save_color_image(&img, &path).map(|()| path.clone());
+            *done.lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+            ctx2.request_repaint();
+        });
+        self.status = Some("saving the screenshot…".into());
+    }
+
+    /// Writes the decoded frame on screen as OBJ (positions and the stream's triangles) in the
+    /// working directory, whole or not at all.
+    pub fn export_obj(&mut self) -> Option<PathBuf> {
+        self.export_obj_in(Path::new("."))
+    }
+
+    /// [`ViewerApp::export_obj`] into `dir`; returns the file written.
+    pub fn export_obj_in(&mut self, dir: &Path) -> Option<PathBuf> {
+        let (doc, f) = (self.doc.as_ref()?, self.shown.as_ref()?);
+        let path = dir.join(self.output_path(f.index, "obj"));
+        let text = hymesh::io::obj_text(&f.positions, &doc.info.triangles);
+        match hymesh::io::write_atomic(&path, text.as_bytes()) {
+            Ok(()) => {
+                self.status = Some(format!("saved decoded frame {} as {}", f.index, path.display()));
+                Some(path)
             }
-        }
-        let scene = match (&self.doc, &self.shown, &self.colors) {
-            (Some(doc), Some(f), Some(c)) => Some(scene_frame(&doc.info, doc.mesh_id, f, c.id, Arc::clone(&c.colors))),
-            _ => None,
-        };
-        if self.has_renderer {
-            let view = ViewParams::from_camera(&self.settings.camera, aspect, self.settings.wireframe);
-            ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, ViewCallback { scene, view }));
-        }
-        // Overlays: frame number and kind, and any decoding error for it.
-        if let Some(doc) = &self.doc {
-            let f = self.playback.frame();
-            let kind = doc.info.frames[f].kind;
-            let mut text = format!("frame {f} / {}  ·  {}", doc.info.frame_count() - 1, kind.name());
-            if self.shown.as_ref().is_some_and(|s| s.index != f) {
-                text.push_str("  ·  decoding…");
+            Err(e) => {
+                self.status = Some(format!("cannot export frame {}: {e}", f.index));
+                None
             }
-            ui.painter().text(
-                rect.left_top() + Vec2::new(10.0, 8.0),
-                egui::Align2::LEFT_TOP,
-                text,
-                egui::FontId::proportional(15.0),
-                Color32::from_gray(230),
-            );
-            if let Some(e) = doc.source.error(f) {
-                ui.painter().text(
-                    rect.left_top() + Vec2::new(10.0, 30.0),
-                    egui::Align2::LEFT_TOP,
-                    format!("cannot decode frame {f}: {e}"),
-                    egui::FontId::proportional(15.0),
-                    Color32::from_rgb(255, 110, 100),
-                );
-            }
-        } else {
-            ui.painter().text(
-                rect.center(),
-                egui::Align2::CENTER_CENTER,
-                "open a .hym stream",
-                egui::FontId::proportional(20.0),
-                Color32::from_gray(160),
-            );
         }
     }
 
-    fn screenshot_step(&mut self, ctx: &egui::Context, now: f64) {
-        let Some(s) = &mut self.screenshot else {
-            return;
-        };
-        if let Some(res) = s.done.lock().unwrap_or_else(|e| e.into_inner()).take() {
-            match res {
-                Ok(()) => eprintln!("hymesh-viewer: saved screenshot {}", s.path.display()),
-                Err(e) => eprintln!("hymesh-viewer: screenshot failed: {e}"),
-            }
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-            return;
-        }
-        if s.requested {
-            ctx.request_repaint();
-            return;
-        }
-        let started = *s.started.get_or_insert(now);
-        let loading = matches!(self.original, Original::Loading { .. });
-        let frame_ready = match (&self.doc, &self.shown) {
-            (Some(_), Some(f)) => self.playback.playing || f.index == self.playback.frame(),
-            (Some(d), None) => d.source.error(self.playback.frame()).is_some(),
-            (None, _) => true,
-        };
-        let waited = now - started;
-        let ready = !loading && frame_ready && waited >= s.delay;
-        s.ready_frames = if ready { s.ready_frames + 1 } else { 0 };
-        if !ready {
-            // Wake up when the delay is over (loading and decoding wake the UI themselves); no
-            // continuous repaint, so that a `--play` run is measured as it plays for a user.
-            let wait = if waited < s.delay { s.delay - waited } else { 0.1 };
-            ctx.request_repaint_after(Duration::from_secs_f64(wait.max(0.001)));
-            return;
-        }
-        if s.ready_frames >= 3 {
-            s.requested = true;
-            let (done, path) = (Arc::clone(&s.done), s.path.clone());
-            let ctx2 = ctx.clone();
-            ctx.request_screenshot(move |img| {
-                let r = save_color_image(&img, &path);
-                *done.lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
-                ctx2.request_repaint();
+    /// Shows what the screenshot button saved, once it is saved.
+    fn poll_saved(&mut self) {
+        if let Some(r) = self.saved.lock().unwrap_or_else(|e| e.into_inner()).take() {
+            self.status = Some(match r {
+                Ok(p) => format!("saved the window as {}", p.display()),
+                Err(e) => format!("cannot save the screenshot: {e}"),
             });
         }
-        ctx.request_repaint();
     }
-}
 
-/// The colour bar with ticks in the data's units.
-fn legend(ui: &mut egui::Ui, map: ColorMap, threshold: f64) {
-    let w = ui.available_width().min(300.0);
-    let (rect, _) = ui.allocate_exact_size(Vec2::new(w, 34.0), Sense::hover());
-    let p = ui.painter_at(rect.expand(2.0));
-    let bar = Rect::from_min_size(rect.min + Vec2::new(6.0, 0.0), Vec2::new(w - 24.0, 14.0));
-    let steps = 64;
-    for i in 0..steps {
-        let c = map.sample((i as f32 + 0.5) / steps as f32);
-        let x0 = bar.left() + bar.width() * i as f32 / steps as f32;
-        let x1 = bar.left() + bar.width() * (i + 1) as f32 / steps as f32 + 0.5;
-        p.rect_filled(Rect::from_x_y_ranges(x0..=x1, bar.y_range()), 0.0, Color32::from_rgb(c[0], c[1], c[2]));
+    /// Whether `--screenshot` found nothing to show (the stream failed to open).
+    pub fn failed(&self) -> bool {
+        self.open_error.is_some() && self.doc.is_none()
     }
-    for (i, v) in legend_ticks(threshold, 4).into_iter().enumerate() {
-        let x = bar.left() + bar.width() * i as f32 / 4.0;
-        p.line_segment(
-            [egui::pos2(x, bar.bottom()), egui::pos2(x, bar.bottom() + 4.0)],
-            Stroke::new(1.0, Color32::GRAY),
-        );
-        let label = if i == 4 { format!("{} = T", format_distance(v)) } else { format_distance(v) };
-        let align = if i == 4 { egui::Align2::RIGHT_TOP } else { egui::Align2::CENTER_TOP };
-        let x = if i == 4 { x + 14.0 } else { x };
-        p.text(
-            egui::pos2(x, bar.bottom() + 5.0),
-            align,
-            label,
-            egui::FontId::proportional(11.0),
-            ui.visuals().text_color(),
-        );
-    }
-}
 
-/// The side and top panels' frame without its fill: the window's clear colour (see
-/// [`eframe::App::clear_color`]) is the panel colour already. Every egui fill is a textured quad that a
-/// software rasterizer shades pixel by pixel; on lavapipe at 1280x800 the panel fills and the 3D view's
-/// background together cost a third of each frame.
-fn panel_frame(style: &egui::Style) -> egui::Frame {
-    egui::Frame::side_top_panel(style).fill(Color32::TRANSPARENT)
-}
-
-fn format_bytes(n: usize) -> String {
-    match n {
-        n if n >= 1 << 20 => format!("{:.2} MiB ({n} B)", n as f64 / (1 << 20) as f64),
-        n if n >= 1 << 10 => format!("{:.1} KiB ({n} B)", n as f64 / 1024.0),
-        n => format!("{n} B"),
-    }
-}
-
-fn save_color_image(img: &egui::ColorImage, path: &Path) -> Result<(), String> {
-    let rgba: Vec<u8> = img.pixels.iter().flat_map(|c| c.to_srgba_unmultiplied()).collect();
-    let image = crate::offscreen::Image { width: img.size[0] as u32, height: img.size[1] as u32, rgba };
-    image.save_png(path)
-}
-
-impl eframe::App for ViewerApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    /// One frame of the whole window: input, the clock, and every panel. eframe calls it from
+    /// [`eframe::App::ui`]; tests call it on a bare [`egui::Context`].
+    pub fn show(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         let now = ctx.input(|i| i.time);
         self.handle_dropped_files(&ctx);
@@ -998,6 +766,11 @@ impl eframe::App for ViewerApp {
         self.poll_dialog();
         self.handle_keys(&ctx);
         self.update_frame(now);
+        if let Some(e) = &mut self.errors {
+            e.poll();
+        }
+        self.poll_saved();
+        self.update_title(&ctx);
 
         let panel = panel_frame(ui.style());
         egui::Panel::top("files").frame(panel).show(ui, |ui| {
@@ -1010,12 +783,20 @@ impl eframe::App for ViewerApp {
             self.transport(ui);
             self.timeline(ui);
         });
-        egui::Panel::right("side").frame(panel).resizable(true).default_size(330.0).min_size(240.0).show(ui, |ui| {
-            self.side_panel(ui);
-        });
+        if self.settings.side_panel {
+            egui::Panel::right("side").frame(panel).resizable(true).default_size(330.0).min_size(200.0).show(
+                ui,
+                |ui| {
+                    self.side_panel(ui);
+                },
+            );
+        }
         egui::CentralPanel::no_frame().show(ui, |ui| {
             self.view_3d(ui);
         });
+        if self.show_help {
+            self.help_window(&ctx);
+        }
 
         if ctx.input(|i| !i.raw.hovered_files.is_empty()) {
             let r = ctx.content_rect();
@@ -1032,6 +813,131 @@ impl eframe::App for ViewerApp {
         }
     }
 
+    /// The window title names the open file.
+    fn update_title(&mut self, ctx: &egui::Context) {
+        let name = self
+            .doc
+            .as_ref()
+            .and_then(|d| d.info.path.as_ref())
+            .and_then(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned());
+        let title = match name {
+            Some(n) => format!("{n} — hymesh viewer"),
+            None => "hymesh viewer".to_owned(),
+        };
+        if title != self.title {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.title = title;
+        }
+    }
+
+    /// Whether the `?` / F1 help overlay is open.
+    pub fn help_shown(&self) -> bool {
+        self.show_help
+    }
+
+    /// The window title last set.
+    pub fn title(&self) -> &str {
+        &self.title
+    }
+
+    /// The `?` / F1 overlay: every key.
+    fn help_window(&mut self, ctx: &egui::Context) {
+        let mut open = true;
+        egui::Window::new("Keys").open(&mut open).collapsible(false).resizable(false).show(ctx, |ui| {
+            egui::Grid::new("keys").num_columns(2).striped(true).show(ui, |ui| {
+                for (k, what) in HELP {
+                    ui.label(egui::RichText::new(*k).strong());
+                    ui.label(*what);
+                    ui.end_row();
+                }
+            });
+        });
+        if !open {
+            self.show_help = false;
+        }
+    }
+}
+
+/// The keys, as the help overlay and the README list them.
+pub const HELP: &[(&str, &str)] = &[
+    ("Space", "play / pause"),
+    ("Left / Right", "step one frame (Shift: 10)"),
+    ("Page Up / Down, Up / Down", "previous / next key frame"),
+    ("Home / End", "first / last frame"),
+    ("X", "go to the frame with the largest error"),
+    ("O", "show the original / the decoded mesh (A/B)"),
+    ("S", "split view: decoded | original, one camera"),
+    ("Y", "ghost: the original's edges over the decoded mesh"),
+    ("F, double click", "frame the current frame"),
+    ("A", "frame the whole animation"),
+    ("C", "follow the mesh (the camera keeps it centred)"),
+    ("1 / 3 / 7", "front / side / top view"),
+    ("W", "wireframe"),
+    ("L", "flat shading"),
+    ("G", "ground grid and axes"),
+    ("H", "heatmap on / off"),
+    ("P", "side panel on / off"),
+    ("? or F1", "this help (Esc closes it)"),
+    ("left drag", "orbit"),
+    ("right / middle drag, Shift + drag", "pan"),
+    ("wheel, pinch", "zoom"),
+];
+
+/// Presses of a key in one frame's events, with and without Shift.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Presses {
+    pub plain: usize,
+    pub shifted: usize,
+}
+
+impl Presses {
+    pub fn total(&self) -> usize {
+        self.plain + self.shifted
+    }
+}
+
+/// Every press of `key` in `events` (key repeats included): several presses that arrive within
+/// one frame each count, where `InputState::key_pressed` would report them once.
+pub fn key_presses(events: &[egui::Event], key: Key) -> Presses {
+    let mut p = Presses::default();
+    for e in events {
+        if let egui::Event::Key { key: k, pressed: true, modifiers, .. } = e {
+            if *k == key {
+                if modifiers.shift {
+                    p.shifted += 1;
+                } else {
+                    p.plain += 1;
+                }
+            }
+        }
+    }
+    p
+}
+
+/// What the camera is asked to frame on the next frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Framing {
+    None,
+    /// The frame under the playhead.
+    Current,
+    /// Every frame of the animation (the original's, or the decoded frames seen so far).
+    Animation,
+}
+
+/// The side and top panels' frame without its fill: the window's clear colour (see
+/// [`eframe::App::clear_color`]) is the panel colour already. Every egui fill is a textured quad that a
+/// software rasterizer shades pixel by pixel; on lavapipe at 1280x800 the panel fills and the 3D view's
+/// background together cost a third of each frame.
+fn panel_frame(style: &egui::Style) -> egui::Frame {
+    egui::Frame::side_top_panel(style).fill(Color32::TRANSPARENT)
+}
+
+impl eframe::App for ViewerApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.show(ui);
+    }
+
     /// The window is cleared to the panels' colour, so that the panels need not fill themselves.
     fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
         visuals.panel_fill.to_normalized_gamma_f32()
@@ -1046,12 +952,11 @@ impl eframe::App for ViewerApp {
     fn on_exit(&mut self) {
         if self.meter.seconds > 0.0 {
             eprintln!(
-                "hymesh-viewer: played {:.2} s at {:.2} fps target: {} frames shown on time, {} late ({:.1} fps shown, display {:.0} fps)",
+                "hymesh-viewer: played {:.2} s at {:.2} fps target: {} ({:.1} fps shown, display {:.0} fps)",
                 self.meter.seconds,
                 self.playback.effective_fps(),
-                self.meter.shown,
-                self.meter.late,
-                self.meter.shown as f64 / self.meter.seconds,
+                self.meter.summary(),
+                (self.meter.on_time + self.meter.shown_late) as f64 / self.meter.seconds,
                 self.ui_fps
             );
         }

@@ -11,6 +11,7 @@ use hymesh_viewer::colormap::ColorMap;
 use hymesh_viewer::offscreen::{render, Headless};
 use hymesh_viewer::renderer::ViewParams;
 use hymesh_viewer::scene::{frame_colors, scene_frame, ColorOptions};
+use hymesh_viewer::settings::Compare;
 use hymesh_viewer::stream::StreamInfo;
 use hymesh_viewer::worker::DecodedFrame;
 
@@ -25,6 +26,25 @@ impl From<MapArg> for ColorMap {
         match m {
             MapArg::Viridis => ColorMap::Viridis,
             MapArg::Turbo => ColorMap::Turbo,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum CompareArg {
+    Decoded,
+    Original,
+    Split,
+    Ghost,
+}
+
+impl From<CompareArg> for Compare {
+    fn from(c: CompareArg) -> Compare {
+        match c {
+            CompareArg::Decoded => Compare::Decoded,
+            CompareArg::Original => Compare::Original,
+            CompareArg::Split => Compare::Split,
+            CompareArg::Ghost => Compare::Ghost,
         }
     }
 }
@@ -51,12 +71,16 @@ struct Args {
     /// Draw the wireframe overlay.
     #[arg(long)]
     wireframe: bool,
-    /// Highlight vertices above this fraction of T.
-    #[arg(long, value_name = "FRACTION")]
+    /// Highlight vertices above this fraction of T (0 to 1).
+    #[arg(long, value_name = "FRACTION", value_parser = parse_fraction)]
     highlight: Option<f32>,
     /// Colour map of the heatmap.
     #[arg(long, value_enum)]
     colormap: Option<MapArg>,
+    /// What the 3D view shows, with the original loaded: the decoded mesh, the original in its
+    /// place, both side by side with one camera, or the original's edges over the decoded mesh.
+    #[arg(long, value_enum)]
+    compare: Option<CompareArg>,
     /// Open the window, wait until the frame is shown (and `--delay` seconds), save a screenshot
     /// of the whole window as PNG, and quit.
     #[arg(long, value_name = "PNG")]
@@ -74,8 +98,25 @@ struct Args {
     height: u32,
     /// Samples per pixel in the window (1 or 4); by default 4, or 1 on a software rasterizer
     /// (lavapipe, llvmpipe), where multisampling costs most of the frame.
-    #[arg(long)]
+    #[arg(long, value_parser = parse_msaa)]
     msaa: Option<u32>,
+}
+
+fn parse_fraction(s: &str) -> Result<f32, String> {
+    let v: f32 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is outside 0 to 1 (a fraction of T)"))
+    }
+}
+
+fn parse_msaa(s: &str) -> Result<u32, String> {
+    match s {
+        "1" => Ok(1),
+        "4" => Ok(4),
+        _ => Err(format!("`{s}`: samples per pixel are 1 or 4")),
+    }
 }
 
 fn main() -> ExitCode {
@@ -100,14 +141,13 @@ fn main() -> ExitCode {
         wireframe: args.wireframe.then_some(true),
         highlight: args.highlight,
         colormap: args.colormap.map(Into::into),
+        compare: args.compare.map(Into::into),
         // A screenshot run must not disturb the user's saved settings.
         no_persist: args.screenshot.is_some(),
-        msaa: match args.msaa {
-            Some(n) if n >= 4 => 4,
-            Some(_) => 1,
-            None => auto_msaa(),
-        },
+        msaa: args.msaa.unwrap_or_else(auto_msaa),
+        failure: Default::default(),
     };
+    let failure = std::sync::Arc::clone(&launch.failure);
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("hymesh viewer")
@@ -121,6 +161,8 @@ fn main() -> ExitCode {
     };
     let r = eframe::run_native("hymesh-viewer", options, Box::new(move |cc| Ok(Box::new(ViewerApp::new(cc, launch)))));
     match r {
+        // The failure was printed when it happened.
+        Ok(()) if failure.lock().unwrap_or_else(|e| e.into_inner()).is_some() => ExitCode::FAILURE,
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("hymesh-viewer: {e}");
@@ -142,9 +184,13 @@ fn auto_msaa() -> u32 {
 /// `--render`: decode the frame, colour it, render it offscreen, save it.
 fn render_headless(args: &Args, out: &std::path::Path) -> Result<(), String> {
     let path = args.stream.as_ref().ok_or("--render needs a stream")?;
-    let mut dec = hymesh::Decoder::open(path).map_err(|e| e.to_string())?;
+    // The decoder's error for a missing file already names it.
+    let mut dec = hymesh::Decoder::open(path).map_err(|e| format!("cannot open: {e}"))?;
     let info = StreamInfo::from_decoder(&dec, Some(path.clone()));
-    let f = args.frame.unwrap_or(0).min(info.frame_count() - 1);
+    let f = args.frame.unwrap_or(0);
+    if f >= info.frame_count() {
+        return Err(format!("--frame {f}: the stream has frames 0 to {}", info.frame_count() - 1));
+    }
     let positions = dec.decode_frame(f).map_err(|e| e.to_string())?;
     let normals = hymesh_viewer::mesh::vertex_normals(&positions, &info.triangles);
     let frame =
