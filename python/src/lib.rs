@@ -134,7 +134,7 @@ fn lock<'a, T>(py: Python<'_>, m: &'a Mutex<T>) -> PyResult<MutexGuard<'a, T>> {
 
 /// Encodes an animation held in flat buffers; returns the stream.
 #[pyfunction]
-#[pyo3(signature = (positions, frames, vertices, triangles, max_error=None, max_error_pct=None, keyframe_interval=0, mode="best"))]
+#[pyo3(signature = (positions, frames, vertices, triangles, max_error=None, max_error_pct=None, keyframe_interval=0, mode="best", frame_rate=None, start_frame=None))]
 #[allow(clippy::too_many_arguments)]
 fn encode<'py>(
     py: Python<'py>,
@@ -146,10 +146,20 @@ fn encode<'py>(
     max_error_pct: Option<f64>,
     keyframe_interval: u32,
     mode: &str,
+    frame_rate: Option<f32>,
+    start_frame: Option<f32>,
 ) -> PyResult<Bound<'py, PyBytes>> {
     let opts = options(py, max_error, max_error_pct, keyframe_interval, mode)?;
-    let anim = Animation::new(triangles_from(py, &triangles)?, frames_from(py, &positions, frames, vertices)?)
+    if let Some(r) = frame_rate.filter(|r| !(r.is_finite() && *r > 0.0)) {
+        return Err(value_error(py, format!("frame_rate must be positive and finite, got {r}")));
+    }
+    if let Some(s) = start_frame.filter(|s| !s.is_finite()) {
+        return Err(value_error(py, format!("start_frame must be finite, got {s}")));
+    }
+    let mut anim = Animation::new(triangles_from(py, &triangles)?, frames_from(py, &positions, frames, vertices)?)
         .map_err(|e| to_py(py, e))?;
+    anim.frame_rate = frame_rate;
+    anim.start_frame = start_frame;
     let enc = py.detach(|| Encoder::new(opts).encode(&anim)).map_err(|e| to_py(py, e))?;
     Ok(PyBytes::new(py, &enc.bytes))
 }

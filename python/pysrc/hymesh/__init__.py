@@ -111,6 +111,9 @@ def encode(
     max_error_pct: float | None = None,
     keyframe_interval: int = 0,
     mode: str = "best",
+    *,
+    frame_rate: float | None = None,
+    start_frame: float | None = None,
 ) -> bytes:
     """Encodes an animation into a ``.hym`` stream.
 
@@ -124,6 +127,8 @@ def encode(
         keyframe_interval: a key frame (seek point) every this many frames; 0 for frame 0 only.
         mode: which coders inter frames may use: "best" (all, the smallest kept), "hybrid"
             (octree or delta), "octree" or "delta".
+        frame_rate: frames per second, stored in the header (as a PC2 or glTF input's is).
+        start_frame: the first frame's number, stored in the header (as a PC2 input's is).
 
     Returns:
         The stream, byte for byte what ``hymesh encode`` writes for the same input and options.
@@ -143,6 +148,8 @@ def encode(
         _threshold(max_error_pct, "max_error_pct"),
         ki,
         mode,
+        _threshold(frame_rate, "frame_rate"),
+        _threshold(start_frame, "start_frame"),
     )
 
 

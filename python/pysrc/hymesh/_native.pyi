@@ -15,6 +15,8 @@ def encode(
     max_error_pct: float | None = None,
     keyframe_interval: int = 0,
     mode: str = "best",
+    frame_rate: float | None = None,
+    start_frame: float | None = None,
 ) -> bytes: ...
 def encode_file(
     input: str,
