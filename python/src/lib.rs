@@ -34,7 +34,8 @@ fn to_py(py: Python<'_>, e: hymesh::Error) -> PyErr {
 fn raise(py: Python<'_>, class: &str, message: String, errno: Option<i32>, filename: Option<String>) -> PyErr {
     let made = (|| -> PyResult<PyErr> {
         let cls = py.import("hymesh._errors")?.getattr(class)?;
-        let obj = if class == "HymeshIOError" { cls.call1((&message, errno, filename))? } else { cls.call1((&message,))? };
+        let obj =
+            if class == "HymeshIOError" { cls.call1((&message, errno, filename))? } else { cls.call1((&message,))? };
         Ok(PyErr::from_value(obj))
     })();
     made.unwrap_or_else(|err| PyRuntimeError::new_err(format!("{message} (and hymesh._errors failed: {err})")))
@@ -129,7 +130,8 @@ fn u32_bytes<'py>(py: Python<'py>, tris: &[[u32; 3]]) -> PyResult<Bound<'py, PyB
 }
 
 fn lock<'a, T>(py: Python<'_>, m: &'a Mutex<T>) -> PyResult<MutexGuard<'a, T>> {
-    m.lock().map_err(|_| raise(py, "HymeshError", "an earlier call panicked while using this object".into(), None, None))
+    m.lock()
+        .map_err(|_| raise(py, "HymeshError", "an earlier call panicked while using this object".into(), None, None))
 }
 
 /// Encodes an animation held in flat buffers; returns the stream.
@@ -166,7 +168,12 @@ fn encode<'py>(
 
 /// An input as the CLI's `encode` reads it: glTF with the chosen animation and frame rate,
 /// everything else through `hymesh::io::read_animation`.
-fn read_input(input: &Path, mesh: Option<&Path>, animation: Option<&str>, fps: Option<f32>) -> hymesh::Result<Animation> {
+fn read_input(
+    input: &Path,
+    mesh: Option<&Path>,
+    animation: Option<&str>,
+    fps: Option<f32>,
+) -> hymesh::Result<Animation> {
     let ext = input.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     if !input.is_dir() && (ext == "gltf" || ext == "glb") {
         return hymesh::gltf::read_gltf(input, animation, fps.unwrap_or(hymesh::gltf::DEFAULT_FPS));
@@ -419,14 +426,16 @@ impl StreamEncoder {
                 let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
                 let seq = STREAM_SEQ.fetch_add(1, Ordering::Relaxed);
                 let tmp = dir.join(format!(".{name}.tmp-{}-{seq}", std::process::id()));
-                let f = File::create(&tmp).map_err(|e| to_py(py, hymesh::Error::Io { path: tmp.clone(), source: e }))?;
+                let f =
+                    File::create(&tmp).map_err(|e| to_py(py, hymesh::Error::Io { path: tmp.clone(), source: e }))?;
                 (Sink::File(BufWriter::new(f)), Some((tmp, p)))
             }
             None => (Sink::Memory(Cursor::new(Vec::new())), None),
         };
         // The temporary file is removed by `Streaming`'s drop if the encoder cannot start.
         let mut state = Streaming { enc: None, paths };
-        state.enc = Some(py.detach(|| hymesh::StreamEncoder::new(sink, &tris, &first, opts)).map_err(|e| to_py(py, e))?);
+        state.enc =
+            Some(py.detach(|| hymesh::StreamEncoder::new(sink, &tris, &first, opts)).map_err(|e| to_py(py, e))?);
         Ok(StreamEncoder { state: Mutex::new(state) })
     }
 
@@ -473,7 +482,9 @@ impl StreamEncoder {
         match r {
             Ok(bytes) => Ok(bytes.map(|b| PyBytes::new(py, &b))),
             Err(Some(e)) => Err(to_py(py, e)),
-            Err(None) => Err(raise(py, "HymeshError", "the stream encoder is already finished or closed".into(), None, None)),
+            Err(None) => {
+                Err(raise(py, "HymeshError", "the stream encoder is already finished or closed".into(), None, None))
+            }
         }
     }
 

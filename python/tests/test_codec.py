@@ -4,7 +4,9 @@ and byte-for-byte agreement with the CLI."""
 from __future__ import annotations
 
 import json
-import resource
+import subprocess
+import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -144,19 +146,32 @@ def test_stream_encoder_failure_leaves_no_file(tmp_path: Path) -> None:
 
 def test_stream_encoder_memory_is_bounded(tmp_path: Path) -> None:
     """400 frames of 20,000 vertices are 96 MB of float32; in the delta mode with a key frame every
-    25 frames the process grows by far less than that (the peak RSS is measured, not estimated)."""
-    rings, segments = 100, 200
-    pos0, tri = wave(2, rings=rings, segments=segments)
-    rng = np.random.default_rng(1)
-    out = tmp_path / "big.hym"
-    base = pos0[0]
-    drift = rng.normal(scale=1e-3, size=base.shape).astype(np.float32)
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
-    with hymesh.StreamEncoder(out, tri, max_error=1e-3, mode="delta", keyframe_interval=25) as enc:
-        for f in range(400):
-            enc.write(base + f * drift)
-    grown_mib = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
-    assert hymesh.Decoder(out).frame_count == 400
+    25 frames the process grows by far less than that. Measured as the peak RSS of a child
+    interpreter, so that no earlier test's peak hides the growth."""
+    script = textwrap.dedent(
+        f"""
+        import resource, sys
+        import numpy as np, hymesh
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from conftest import wave
+        pos0, tri = wave(2, rings=100, segments=200)
+        base = pos0[0]
+        drift = np.random.default_rng(1).normal(scale=1e-3, size=base.shape).astype(np.float32)
+        frame = np.empty_like(base)
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        with hymesh.StreamEncoder({str(tmp_path / "big.hym")!r}, tri, max_error=1e-3, mode="delta",
+                                  keyframe_interval=25) as enc:
+            for f in range(400):
+                np.multiply(drift, f, out=frame)
+                frame += base
+                enc.write(frame)
+        print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024)
+        """
+    )
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    grown_mib = float(r.stdout)
+    assert hymesh.Decoder(tmp_path / "big.hym").frame_count == 400
     assert grown_mib < 40, f"peak RSS grew by {grown_mib:.1f} MiB for 96 MB of frames"
 
 

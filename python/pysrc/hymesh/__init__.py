@@ -252,7 +252,7 @@ class Decoder:
     """
 
     def __init__(self, source: PathLike | bytes | bytearray | memoryview) -> None:
-        if isinstance(source, (bytes, bytearray, memoryview, np.ndarray)):
+        if isinstance(source, (bytes, bytearray, memoryview)):
             self._native = _native.Decoder.from_bytes(source)
         elif isinstance(source, (str, os.PathLike)):
             self._native = _native.Decoder.open(os.fspath(source))
