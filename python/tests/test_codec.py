@@ -71,7 +71,12 @@ def test_decoder_from_path_bytes_and_memoryview(tmp_path: Path) -> None:
     data = hymesh.encode(pos, tri, max_error=1e-3)
     p = tmp_path / "a.hym"
     p.write_bytes(data)
-    frames = [hymesh.Decoder(s).decode_all() for s in (p, str(p), data, bytearray(data), memoryview(data))]
+    spread = np.zeros(2 * len(data), np.uint8)
+    spread[::2] = np.frombuffer(data, np.uint8)
+    strided = memoryview(spread[::2])  # the stream's bytes, not contiguous in memory
+    assert not strided.c_contiguous
+    sources = (p, str(p), data, bytearray(data), memoryview(data), strided)
+    frames = [hymesh.Decoder(s).decode_all() for s in sources]
     for f in frames[1:]:
         np.testing.assert_array_equal(f, frames[0])
     assert "6 frames" in repr(hymesh.Decoder(data))

@@ -85,6 +85,13 @@ def _indices(a: Any) -> np.ndarray:
     return np.ascontiguousarray(arr, dtype=np.uint32)
 
 
+def _byte_buffer(b: bytes | bytearray | memoryview) -> bytes | bytearray | memoryview:
+    """A memoryview of another format or layout (of a float array, a slice with a step) as bytes."""
+    if isinstance(b, memoryview) and (b.format not in ("B", "b", "c") or not b.c_contiguous):
+        return b.tobytes()
+    return b
+
+
 def _check_kwargs(keyframe_interval: int, mode: str) -> int:
     if isinstance(keyframe_interval, bool) or not isinstance(keyframe_interval, (int, np.integer)):
         raise HymeshValueError(f"keyframe_interval: expected an int, got {type(keyframe_interval).__name__}")
@@ -253,7 +260,7 @@ class Decoder:
 
     def __init__(self, source: PathLike | bytes | bytearray | memoryview) -> None:
         if isinstance(source, (bytes, bytearray, memoryview)):
-            self._native = _native.Decoder.from_bytes(source)
+            self._native = _native.Decoder.from_bytes(_byte_buffer(source))
         elif isinstance(source, (str, os.PathLike)):
             self._native = _native.Decoder.open(os.fspath(source))
         else:
@@ -517,7 +524,7 @@ def verify(
     """
     kw: dict[str, Any] = {}
     if isinstance(stream, (bytes, bytearray, memoryview)):
-        kw["data"] = stream
+        kw["data"] = _byte_buffer(stream)
     elif isinstance(stream, (str, os.PathLike)):
         kw["path"] = os.fspath(stream)
     else:
