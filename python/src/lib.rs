@@ -210,6 +210,18 @@ fn encode_file<'py>(
     if same_file(&input, &output) || same_file(&mesh_path, &output) {
         return Err(value_error(py, format!("refusing to overwrite the input {} with the output", output.display())));
     }
+    // As the CLI: an output inside an input folder of OBJ frames would become one of its frames.
+    let parent = output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if input.is_dir() && same_file(&input, parent) {
+        return Err(value_error(
+            py,
+            format!(
+                "refusing to write {} inside the input folder {} (it holds the input's frames)",
+                output.display(),
+                input.display()
+            ),
+        ));
+    }
     let row = py
         .detach(|| -> hymesh::Result<_> {
             let anim = read_input(&input, mesh.as_deref(), animation.as_deref(), fps)?;
@@ -275,17 +287,22 @@ struct Decoder {
 
 #[pymethods]
 impl Decoder {
-    /// Opens a file (`path` a str or path) or parses bytes (anything with the buffer protocol).
+    /// Opens a file (`path` a str or path) or parses bytes (anything with the buffer protocol); a
+    /// stream that would take more than `max_memory` bytes to decode is refused.
     #[staticmethod]
-    fn open(py: Python<'_>, path: PathBuf) -> PyResult<Decoder> {
-        let d = py.detach(|| hymesh::Decoder::open(&path)).map_err(|e| to_py(py, e))?;
+    #[pyo3(signature = (path, max_memory=None))]
+    fn open(py: Python<'_>, path: PathBuf, max_memory: Option<u64>) -> PyResult<Decoder> {
+        let opts = decode_options(max_memory);
+        let d = py.detach(|| hymesh::Decoder::open_with(&path, &opts)).map_err(|e| to_py(py, e))?;
         Ok(Decoder { inner: Mutex::new(d) })
     }
 
     #[staticmethod]
-    fn from_bytes(py: Python<'_>, data: PyBuffer<u8>) -> PyResult<Decoder> {
+    #[pyo3(signature = (data, max_memory=None))]
+    fn from_bytes(py: Python<'_>, data: PyBuffer<u8>, max_memory: Option<u64>) -> PyResult<Decoder> {
         let bytes = data.to_vec(py)?;
-        let d = py.detach(|| hymesh::Decoder::new(bytes)).map_err(|e| to_py(py, e))?;
+        let opts = decode_options(max_memory);
+        let d = py.detach(|| hymesh::Decoder::with_options(bytes, &opts)).map_err(|e| to_py(py, e))?;
         Ok(Decoder { inner: Mutex::new(d) })
     }
 
@@ -300,7 +317,7 @@ impl Decoder {
         out.set_item("triangle_count", h.triangle_count)?;
         out.set_item("keyframe_interval", h.keyframe_interval)?;
         out.set_item("max_error", h.max_error)?;
-        out.set_item("mode", h.mode)?;
+        out.set_item("mode", h.mode.map(|m| m.name()))?;
         out.set_item("frame_rate", h.frame_rate)?;
         out.set_item("start_frame", h.start_frame)?;
         out.set_item("stream_bytes", d.stream_len())?;
@@ -499,79 +516,11 @@ impl StreamEncoder {
     }
 }
 
-/// The CLI's `verify --json` report for a decoder opened tolerantly, measured against `original`
-/// when given (the same fields and the same figures; the CLI's copy lives in src/main.rs until the
-/// library has one).
-fn verify_report(mut dec: hymesh::Decoder, orig: Option<&Animation>) -> hymesh::Result<serde_json::Value> {
-    use serde_json::json;
-    if let Some(orig) = orig {
-        if dec.vertex_count() != orig.vertex_count() || dec.frame_count() != orig.frame_count() {
-            return Err(hymesh::Error::InvalidAnimation(format!(
-                "stream has {} vertices x {} frames, original has {} x {}",
-                dec.vertex_count(),
-                dec.frame_count(),
-                orig.vertex_count(),
-                orig.frame_count()
-            )));
-        }
-    }
-    let t0 = std::time::Instant::now();
-    let (frames, lost) = dec.decode_all_keep_going();
-    let dsecs = t0.elapsed().as_secs_f64();
-    let (v, f) = (dec.vertex_count(), dec.frame_count());
-    let bad_crc: Vec<usize> = (0..f).filter(|&i| dec.located(i) && dec.check_frame(i).is_err()).collect();
-    let other: Vec<String> =
-        dec.damage().iter().filter(|d| !lost.iter().any(|l| l.cause == **d)).map(|d| d.to_string()).collect();
-    let damaged = !lost.is_empty() || !other.is_empty();
-    let lost_json: Vec<serde_json::Value> = lost
-        .iter()
-        .map(|l| {
-            json!({
-                "first": l.frames.start, "last": l.frames.end - 1, "count": l.frames.len(),
-                "cause": l.cause.to_string(), "offset": l.cause.offset,
-            })
-        })
-        .collect();
-    let intact: Vec<usize> = (0..f).filter(|&i| frames[i].is_some()).collect();
-    let h = dec.header();
-    let raw = 12.0 * v as f64 * f as f64;
-    let bytes = dec.stream_len();
-    let mut out = json!({
-        "frames": f, "intact_frames": intact.len(),
-        "lost_frames": lost_json, "checksum_failures": bad_crc, "damage": other,
-        "damaged": damaged, "bound": h.max_error,
-        "bytes": bytes,
-        "ratio": raw / bytes as f64,
-        "ratio_positions": raw / (bytes - dec.triangle_bytes()) as f64,
-        "bits_per_vertex_frame": bytes as f64 * 8.0 / (v * f) as f64,
-        "decode_seconds": dsecs,
-        "decode_vertex_frames_per_second": (intact.len() * v) as f64 / dsecs,
-    });
-    let mut bound_ok = true;
-    if let Some(orig) = orig {
-        let pick = |fr: Vec<Vec<[f32; 3]>>| Animation { frames: fr, ..Animation::default() };
-        let o = pick(intact.iter().map(|&i| orig.frames[i].clone()).collect());
-        let d = pick(intact.iter().map(|&i| frames[i].clone().unwrap_or_default()).collect());
-        let e = metrics::compare(&o, &d);
-        let at_frame = intact.get(e.max_at.0).copied().unwrap_or(0);
-        bound_ok = e.max_error <= h.max_error;
-        let m = out.as_object_mut().expect("object");
-        m.insert("max_error".into(), json!(e.max_error));
-        m.insert("max_error_over_bound".into(), json!(e.max_error / h.max_error));
-        m.insert("max_at_frame".into(), json!(at_frame));
-        m.insert("max_at_vertex".into(), json!(e.max_at.1));
-        m.insert("rms_error".into(), json!(e.rms_error));
-        m.insert("kg_error".into(), json!(e.kg_error));
-    }
-    let ok = bound_ok && !damaged && bad_crc.is_empty();
-    out.as_object_mut().expect("object").insert("ok".into(), json!(ok));
-    Ok(out)
-}
-
 /// `verify`: the stream from a path or from bytes; the original from a path (read as the CLI's
-/// `--original`) or from flat positions. Returns the report as JSON text.
+/// `--original`) or from flat positions. Returns `hymesh::verify`'s report as JSON text, the
+/// document `hymesh verify --json` prints.
 #[pyfunction]
-#[pyo3(signature = (path=None, data=None, original=None, mesh=None, positions=None, frames=0, vertices=0))]
+#[pyo3(signature = (path=None, data=None, original=None, mesh=None, positions=None, frames=0, vertices=0, animation=None, fps=None, max_memory=None))]
 #[allow(clippy::too_many_arguments)]
 fn verify(
     py: Python<'_>,
@@ -582,25 +531,34 @@ fn verify(
     positions: Option<PyBuffer<f32>>,
     frames: usize,
     vertices: usize,
+    animation: Option<String>,
+    fps: Option<f32>,
+    max_memory: Option<u64>,
 ) -> PyResult<String> {
     let bytes = data.map(|d| d.to_vec(py)).transpose()?;
     let given = positions.map(|p| frames_from(py, &p, frames, vertices)).transpose()?;
+    let opts = decode_options(max_memory).tolerant(true);
     let report = py
-        .detach(|| -> hymesh::Result<serde_json::Value> {
+        .detach(|| -> hymesh::Result<hymesh::VerifyReport> {
             let orig = match (original, given) {
-                (Some(o), _) => Some(io::read_animation(&o, mesh.as_deref())?),
+                (Some(o), _) => Some(read_input(&o, mesh.as_deref(), animation.as_deref(), fps)?),
                 (None, Some(fr)) => Some(Animation { frames: fr, ..Animation::default() }),
                 (None, None) => None,
             };
-            let dec = match (path, bytes) {
-                (Some(p), _) => hymesh::Decoder::open_tolerant(&p)?,
-                (None, Some(b)) => hymesh::Decoder::new_tolerant(b)?,
+            let mut dec = match (path, bytes) {
+                (Some(p), _) => hymesh::Decoder::open_with(&p, &opts)?,
+                (None, Some(b)) => hymesh::Decoder::with_options(b, &opts)?,
                 (None, None) => return Err(hymesh::Error::InvalidAnimation("verify needs a stream".into())),
             };
-            verify_report(dec, orig.as_ref())
+            hymesh::verify(&mut dec, orig.as_ref())
         })
         .map_err(|e| to_py(py, e))?;
-    Ok(report.to_string())
+    serde_json::to_string(&report).map_err(|e| raise(py, "HymeshError", format!("report: {e}"), None, None))
+}
+
+/// The library's decode options with an optional memory limit (bytes; the library's default otherwise).
+fn decode_options(max_memory: Option<u64>) -> hymesh::DecodeOptions {
+    hymesh::DecodeOptions::new().max_memory(max_memory.unwrap_or(hymesh::DEFAULT_MAX_MEMORY))
 }
 
 #[pymodule]

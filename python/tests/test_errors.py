@@ -77,6 +77,17 @@ def test_damaged_streams_raise() -> None:
         hymesh.Decoder(123)  # type: ignore[arg-type]
 
 
+def test_memory_limit_refuses_before_decoding() -> None:
+    data = stream()
+    assert hymesh.Decoder(data, max_memory=1 << 30).frame_count == 5
+    with pytest.raises(hymesh.HymeshValueError, match="more than the limit"):
+        hymesh.Decoder(data, max_memory=1000)
+    with pytest.raises(hymesh.HymeshValueError, match="more than the limit"):
+        hymesh.verify(data, max_memory=1000)
+    with pytest.raises(hymesh.HymeshValueError, match="max_memory"):
+        hymesh.Decoder(data, max_memory=-1)
+
+
 def test_frame_index_errors() -> None:
     dec = hymesh.Decoder(stream())
     for i in [5, -6, 10**12]:

@@ -92,6 +92,14 @@ def _byte_buffer(b: bytes | bytearray | memoryview) -> bytes | bytearray | memor
     return b
 
 
+def _memory(max_memory: int | None) -> int | None:
+    if max_memory is None:
+        return None
+    if isinstance(max_memory, bool) or not isinstance(max_memory, (int, np.integer)) or max_memory < 0:
+        raise HymeshValueError(f"max_memory: expected a number of bytes, got {max_memory!r}")
+    return int(max_memory)
+
+
 def _check_kwargs(keyframe_interval: int, mode: str) -> int:
     if isinstance(keyframe_interval, bool) or not isinstance(keyframe_interval, (int, np.integer)):
         raise HymeshValueError(f"keyframe_interval: expected an int, got {type(keyframe_interval).__name__}")
@@ -253,16 +261,21 @@ class Decoder:
         for frame in dec:        # frames 10, 11, ... as (vertices, 3) float32 arrays
             ...
 
+    ``max_memory`` (bytes; the library's default, 4 GiB, otherwise) refuses a stream whose counts
+    would need more to decode, before anything is allocated: a small forged file can claim
+    millions of vertices.
+
     Raises:
         HymeshIOError: the file cannot be read.
-        HymeshValueError: the data is not a valid, undamaged stream.
+        HymeshValueError: the data is not a valid, undamaged stream, or needs more than ``max_memory``.
     """
 
-    def __init__(self, source: PathLike | bytes | bytearray | memoryview) -> None:
+    def __init__(self, source: PathLike | bytes | bytearray | memoryview, *, max_memory: int | None = None) -> None:
+        limit = _memory(max_memory)
         if isinstance(source, (bytes, bytearray, memoryview)):
-            self._native = _native.Decoder.from_bytes(_byte_buffer(source))
+            self._native = _native.Decoder.from_bytes(_byte_buffer(source), limit)
         elif isinstance(source, (str, os.PathLike)):
-            self._native = _native.Decoder.open(os.fspath(source))
+            self._native = _native.Decoder.open(os.fspath(source), limit)
         else:
             raise HymeshValueError(f"Decoder: expected a path or bytes, got {type(source).__name__}")
         info = self._native.info()
@@ -505,12 +518,16 @@ def verify(
     original: PathLike | npt.ArrayLike | None = None,
     *,
     mesh: PathLike | None = None,
+    animation: str | None = None,
+    fps: float | None = None,
+    max_memory: int | None = None,
 ) -> dict[str, Any]:
     """Checks a stream as ``hymesh verify --json`` does and returns its report.
 
     Every frame's checksum and decode are checked (a damaged stream is reported, not raised);
-    with ``original`` (a path read as the CLI's ``--original``, with ``mesh`` for a ``.pc2``, or an
-    array of shape (frames, vertices, 3)) the error is measured on the intact frames.
+    with ``original`` (a path read as the CLI's ``--original``, with ``mesh`` for a ``.pc2`` and
+    ``animation`` / ``fps`` for a glTF, or an array of shape (frames, vertices, 3)) the error is
+    measured on the intact frames. This is the library's ``hymesh::verify``.
 
     Returns:
         A dict with the CLI's fields: frames, intact_frames, lost_frames, checksum_failures,
@@ -522,7 +539,7 @@ def verify(
         HymeshIOError: a file cannot be read.
         HymeshValueError: the stream's header is unreadable, or the original's shape differs.
     """
-    kw: dict[str, Any] = {}
+    kw: dict[str, Any] = {"max_memory": _memory(max_memory)}
     if isinstance(stream, (bytes, bytearray, memoryview)):
         kw["data"] = _byte_buffer(stream)
     elif isinstance(stream, (str, os.PathLike)):
@@ -534,6 +551,8 @@ def verify(
             kw["original"] = os.fspath(original)
             if mesh is not None:
                 kw["mesh"] = os.fspath(mesh)
+            kw["animation"] = None if animation is None else str(animation)
+            kw["fps"] = None if fps is None else float(fps)
         else:
             pos = _float32(original, "original", 3)
             kw.update(positions=pos, frames=pos.shape[0], vertices=pos.shape[1])
