@@ -158,11 +158,7 @@ fn clear_errors_for_bad_inputs() {
 /// The paper's sequences and the glTF characters in ../shared/data, when present beside the checkout.
 #[test]
 fn shared_data_sets_meet_the_bound() {
-    let data = root().join("../shared/data");
-    if !data.join("README.md").exists() {
-        eprintln!("skipping: ../shared/data not present");
-        return;
-    }
+    let Some(data) = common::shared_data() else { return };
     let dir = tempfile::tempdir().unwrap();
     for name in ["chicken.pc2", "dance.pc2", "cesium-man.pc2", "rigged-simple.pc2", "fox-walk"] {
         let input = data.join(name);

@@ -1,6 +1,8 @@
 //! hymesh's OBJ reader against an independent one (tobj): same positions, same triangles, once
 //! tobj's renumbering (vertices in order of first use by a face) is undone.
 
+mod common;
+
 use std::path::Path;
 
 fn cross_check(text: &str) {
@@ -45,11 +47,7 @@ fn matches_tobj_on_generated_meshes() {
 
 #[test]
 fn matches_tobj_on_the_shared_meshes() {
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if !data.join("README.md").exists() {
-        eprintln!("skipping: ../shared/data not present");
-        return;
-    }
+    let Some(data) = common::shared_data() else { return };
     for name in ["chicken.obj", "cesium-man.obj", "rigged-simple.obj"] {
         cross_check(&std::fs::read_to_string(data.join(name)).unwrap());
     }

@@ -107,3 +107,19 @@ pub fn write_pc2(dir: &std::path::Path, name: &str, anim: &Animation) -> std::pa
     hymesh::io::write_pc2(&p, anim).unwrap();
     p
 }
+
+/// `../shared/data` beside the checkout, or `None` where it is missing; with
+/// `HYMESH_REQUIRE_DATA=1` (set by `.ci/run`) a missing folder is a failure, not a skip.
+pub fn shared_data() -> Option<std::path::PathBuf> {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    if data.join("README.md").exists() {
+        return Some(data);
+    }
+    assert!(
+        std::env::var("HYMESH_REQUIRE_DATA").as_deref() != Ok("1"),
+        "HYMESH_REQUIRE_DATA=1 but {} is missing",
+        data.display()
+    );
+    eprintln!("skipping: {} not present", data.display());
+    None
+}
