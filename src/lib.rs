@@ -57,47 +57,15 @@ pub use api::encoder::{
 };
 pub use api::error::{Error, Result};
 pub use api::verify::{verify, DamageReport, ErrorReport, LostFrames, Sizes, VerifyReport};
-pub use compute::backend::{Backend, CpuBackend, StageTimes};
+pub use compute::backend::StageTimes;
 pub use container::{Damage, FrameEntry, FrameKind, Header, LostRange};
-pub use mesh::lattice::{within, Lattice};
-
-/// Picks the backend for `device`. `Auto` takes a hardware GPU when there is one and the CPU
-/// otherwise (a software adapter such as lavapipe is slower than the CPU path); it says which on stderr.
-pub fn make_backend(device: Device) -> Result<Box<dyn Backend>> {
-    match device {
-        Device::Cpu => Ok(Box::new(CpuBackend::default())),
-        #[cfg(feature = "gpu")]
-        Device::Gpu => Ok(Box::new(compute::gpu::GpuBackend::new()?)),
-        #[cfg(feature = "gpu")]
-        Device::Auto => match compute::gpu::GpuBackend::new() {
-            Ok(g) if g.is_software() => {
-                eprintln!(
-                    "hymesh: the only GPU adapter is a software one ({}); using the CPU path, which is faster (--device gpu forces it)",
-                    g.name().trim_start_matches("gpu: ")
-                );
-                Ok(Box::new(CpuBackend::default()))
-            }
-            Ok(g) => {
-                eprintln!("hymesh: using the {}", g.name().replacen("gpu: ", "GPU ", 1));
-                Ok(Box::new(g))
-            }
-            Err(e) => {
-                eprintln!("hymesh: no GPU adapter ({e}); using the CPU");
-                Ok(Box::new(CpuBackend::default()))
-            }
-        },
-        #[cfg(not(feature = "gpu"))]
-        Device::Gpu => Err(Error::Device("this build has no GPU support (feature `gpu`)".into())),
-        #[cfg(not(feature = "gpu"))]
-        Device::Auto => Ok(Box::new(CpuBackend::default())),
-    }
-}
 
 /// Internal pieces exposed for tests and fuzzing; not a stable API.
 #[doc(hidden)]
 pub mod internals {
     pub use crate::coders::octree::quantize_vectors;
     pub use crate::coders::predict::{lanes_min, LANES_MIN, LANES_MIN_FLOOR};
+    pub use crate::compute::backend::{Backend, CpuBackend};
     #[cfg(feature = "gpu")]
     pub use crate::compute::gpu::{
         kernel_source, CheckParams, Chunk, DeltaParams, GpuBackend, GpuKernels, DELTA_CHECK_WGSL, FIT_ACCUMULATE_WGSL,
@@ -108,4 +76,5 @@ pub mod internals {
     };
     pub use crate::entropy::intcoder::{IntModel, SmallTree};
     pub use crate::entropy::rangecoder::{BitIo, Prob, RangeDecoder, RangeEncoder};
+    pub use crate::mesh::lattice::{within, Lattice};
 }

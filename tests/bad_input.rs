@@ -342,5 +342,5 @@ fn killed_runs_leave_the_old_output() {
         hit
     });
     assert!(mid_write, "never killed while the temporary file existed");
-    assert_eq!(hymesh::io::parse_pc2(&decoded, &pc2).unwrap().0.len(), 30);
+    assert_eq!(hymesh::io::parse_pc2(&decoded, &pc2).unwrap().frames.len(), 30);
 }

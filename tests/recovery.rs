@@ -214,7 +214,7 @@ fn hymesh() -> Command {
 }
 
 fn pc2_frames(p: &Path) -> Vec<Vec<[f32; 3]>> {
-    hymesh::io::parse_pc2(&std::fs::read(p).unwrap(), p).unwrap().0
+    hymesh::io::parse_pc2(&std::fs::read(p).unwrap(), p).unwrap().frames
 }
 
 #[test]

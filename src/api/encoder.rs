@@ -112,6 +112,7 @@ pub enum Device {
 
 /// Encoder settings.
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct EncodeOptions {
     pub max_error: Threshold,
     pub mode: Mode,
@@ -165,6 +166,7 @@ impl EncodeOptions {
 
 /// What the encoder did with one frame.
 #[derive(Clone, Debug, Default, serde::Serialize)]
+#[non_exhaustive]
 pub struct FrameStats {
     pub kind: Option<FrameKind>,
     /// Payload bytes of the coded frame (without its 5-6 byte length and checksum).
@@ -188,11 +190,15 @@ pub struct FrameStats {
 
 /// Summary of an encode.
 #[derive(Clone, Debug, Default)]
+#[non_exhaustive]
 pub struct EncodeStats {
     pub max_error: f64,
     pub triangle_bytes: usize,
     pub frames: Vec<FrameStats>,
+    /// The backend that ran the data-parallel stages ("cpu", or the GPU adapter).
     pub device: String,
+    /// Why that backend, when it is not the one asked for or `Auto` chose (for the user to see).
+    pub device_note: Option<String>,
     pub times: StageTimes,
     /// Seconds in entropy coding and decisions outside the backend stages.
     pub coding_seconds: f64,
@@ -200,6 +206,7 @@ pub struct EncodeStats {
 
 /// An encoded stream.
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Encoded {
     pub bytes: Vec<u8>,
     pub stats: EncodeStats,
@@ -295,7 +302,7 @@ impl Encoder {
         let snapped: Vec<Vec<[i32; 3]>> =
             anim.frames.par_iter().enumerate().map(|(f, fr)| setup.snap(f, fr)).collect::<Result<_>>()?;
 
-        let mut backend = crate::make_backend(self.opts.device)?;
+        let (mut backend, device_note) = crate::compute::backend::make_backend(self.opts.device)?;
         let device_name = backend.name();
         let ctx = Ctx { lattice, adj: &setup.adj, opts: &self.opts };
         let f_count = anim.frame_count();
@@ -338,6 +345,7 @@ impl Encoder {
             max_error: t,
             triangle_bytes: setup.tri_bytes.len(),
             device: device_name,
+            device_note,
             times,
             coding_seconds: (total - times.fit - times.check - times.transfer).max(0.0),
             ..Default::default()
@@ -471,11 +479,12 @@ impl<W: std::io::Write + std::io::Seek> StreamEncoder<W> {
         let limit = opts.magnitude_limit.unwrap_or_else(|| frame_max_abs(first_frame) + 64.0 * probe.largest_extent());
         let setup = Setup::new(&opts, t, triangles, first_frame, limit, None, None)?;
         let writer = Writer::new(out, &setup.header, &setup.tri_bytes).map_err(|e| Error::io("stream output", e))?;
-        let backend = crate::make_backend(opts.device)?;
+        let (backend, device_note) = crate::compute::backend::make_backend(opts.device)?;
         let stats = EncodeStats {
             max_error: t,
             triangle_bytes: setup.tri_bytes.len(),
             device: backend.name(),
+            device_note,
             ..Default::default()
         };
         let mut s = StreamEncoder {
@@ -595,7 +604,7 @@ fn encode_interval(
         return encode_interval_mode(ctx, modes[0], frames, backend, tick);
     }
     let noop = || {};
-    let candidates: Vec<Vec<CodedFrame>> = if backend.name() == "cpu" {
+    let candidates: Vec<Vec<CodedFrame>> = if backend.concurrent_trials() {
         let (times, coded): (Vec<StageTimes>, Vec<Vec<CodedFrame>>) = modes
             .par_iter()
             .enumerate()
@@ -753,7 +762,7 @@ impl IntervalCoder {
                 let want_predict = self.mode == Mode::Best;
                 // On the CPU the candidates run in parallel (each with its own backend); the choice
                 // among them does not depend on it.
-                let (octree, (delta, predict)) = if backend.name() == "cpu" {
+                let (octree, (delta, predict)) = if backend.concurrent_trials() {
                     let (mut b1, mut b2) = (CpuBackend::default(), CpuBackend::default());
                     let r = rayon::join(
                         || want_octree.then(|| run_octree(&mut b1)),

@@ -5,6 +5,9 @@
 
 use rayon::prelude::*;
 
+use crate::api::encoder::Device;
+use crate::api::error::Result;
+
 use crate::compute::kernels::delta_check::delta_check;
 use crate::compute::kernels::fit_accumulate::{fit_accumulate, SUMS};
 use crate::compute::kernels::octree_check::octree_check;
@@ -30,6 +33,9 @@ impl std::ops::AddAssign for StageTimes {
 pub trait Backend: Send {
     /// A short name for reports ("cpu", or the GPU adapter's name).
     fn name(&self) -> String;
+    /// Whether the encoder may run several candidates' stages at once from different threads (the
+    /// CPU's stages are pure functions; a GPU queue takes one frame's data at a time).
+    fn concurrent_trials(&self) -> bool;
     /// Called once per frame before the stages below, with the frame's reconstructed previous
     /// positions and snapped originals (the GPU uploads them here). The stages below work on the
     /// frame given by the last call.
@@ -74,6 +80,10 @@ const PAR_GRAIN: usize = 4096;
 impl Backend for CpuBackend {
     fn name(&self) -> String {
         "cpu".into()
+    }
+
+    fn concurrent_trials(&self) -> bool {
+        true
     }
 
     fn begin_frame(&mut self, _prev: &[[i32; 3]], _orig: &[[i32; 3]]) {}
@@ -154,5 +164,35 @@ impl Backend for CpuBackend {
 
     fn add_times(&mut self, t: StageTimes) {
         self.times += t;
+    }
+}
+
+/// The backend for `device`, and a note for the user when the choice was not the one asked for.
+/// `Auto` takes a hardware GPU when there is one and the CPU otherwise: a software adapter such as
+/// lavapipe runs the kernels on the same cores, slower than the CPU path.
+pub(crate) fn make_backend(device: Device) -> Result<(Box<dyn Backend>, Option<String>)> {
+    match device {
+        Device::Cpu => Ok((Box::new(CpuBackend::default()), None)),
+        #[cfg(feature = "gpu")]
+        Device::Gpu => Ok((Box::new(crate::compute::gpu::GpuBackend::new()?), None)),
+        #[cfg(feature = "gpu")]
+        Device::Auto => match crate::compute::gpu::GpuBackend::new() {
+            Ok(g) if g.is_software() => {
+                let note = format!(
+                    "the only GPU adapter is a software one ({}); using the CPU path, which is faster (--device gpu forces it)",
+                    g.name().trim_start_matches("gpu: ")
+                );
+                Ok((Box::new(CpuBackend::default()), Some(note)))
+            }
+            Ok(g) => {
+                let note = format!("using the {}", g.name().replacen("gpu: ", "GPU ", 1));
+                Ok((Box::new(g), Some(note)))
+            }
+            Err(e) => Ok((Box::new(CpuBackend::default()), Some(format!("no GPU adapter ({e}); using the CPU")))),
+        },
+        #[cfg(not(feature = "gpu"))]
+        Device::Gpu => Err(crate::api::error::Error::Device("this build has no GPU support (feature `gpu`)".into())),
+        #[cfg(not(feature = "gpu"))]
+        Device::Auto => Ok((Box::new(CpuBackend::default()), None)),
     }
 }

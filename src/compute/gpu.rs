@@ -429,6 +429,10 @@ impl GpuBackend {
 }
 
 impl Backend for GpuBackend {
+    fn concurrent_trials(&self) -> bool {
+        false
+    }
+
     fn name(&self) -> String {
         format!("gpu: {}", self.k.adapter())
     }

@@ -130,6 +130,7 @@ impl FrameKind {
 
 /// The fixed header of a stream.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct Header {
     /// Format version of the stream: [`VERSION`] for every stream this build writes; it also reads
     /// versions from [`OLDEST_READ`] on (`docs/FORMAT.md`).

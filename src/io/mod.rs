@@ -91,8 +91,16 @@ pub fn read_obj(path: &Path) -> Result<ObjMesh> {
     parse_obj(&text, path)
 }
 
-/// The contents of a PC2 file: frames, start frame, sample rate (seconds per frame).
-pub type Pc2 = (Vec<Vec<[f32; 3]>>, f32, f32);
+/// The contents of a PC2 file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pc2 {
+    /// `frames[f][v]`: point `v` of sample `f`.
+    pub frames: Vec<Vec<[f32; 3]>>,
+    /// The time of the first sample, in frames.
+    pub start_frame: f32,
+    /// Seconds per sample (the inverse of the frame rate).
+    pub sample_rate: f32,
+}
 
 /// Parses a Point Cache 2 file.
 pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<Pc2> {
@@ -144,7 +152,7 @@ pub fn parse_pc2(bytes: &[u8], path: &Path) -> Result<Pc2> {
         }
         frames.push(fr);
     }
-    Ok((frames, start, rate))
+    Ok(Pc2 { frames, start_frame: start, sample_rate: rate })
 }
 
 /// Serialises frames as Point Cache 2.
@@ -512,7 +520,7 @@ pub fn read_animation(input: &Path, mesh: Option<&Path>) -> Result<Animation> {
     match ext.as_str() {
         "pc2" => {
             let bytes = read_file(input)?;
-            let (frames, start, rate) = parse_pc2(&bytes, input)?;
+            let Pc2 { frames, start_frame: start, sample_rate: rate } = parse_pc2(&bytes, input)?;
             let mesh_path = mesh.map(Path::to_path_buf).unwrap_or_else(|| input.with_extension("obj"));
             let obj = if mesh_path.exists() || mesh.is_some() {
                 read_obj(&mesh_path)?
@@ -599,7 +607,7 @@ mod tests {
     fn pc2_round_trip_and_truncation() {
         let frames = vec![vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.5]]; 3];
         let b = pc2_bytes(&frames, 0.0, 1.0);
-        assert_eq!(parse_pc2(&b, Path::new("t")).unwrap().0, frames);
+        assert_eq!(parse_pc2(&b, Path::new("t")).unwrap().frames, frames);
         for cut in [0, 10, 31, b.len() - 1] {
             assert!(parse_pc2(&b[..cut], Path::new("t")).is_err());
         }

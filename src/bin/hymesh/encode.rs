@@ -80,6 +80,9 @@ struct EncodeRow {
     delta_frames: usize,
     predict_frames: usize,
     device: String,
+    /// Why that device, when `auto` chose or the one asked for is not there.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    device_note: Option<String>,
     seconds: f64,
     vertex_frames_per_second: f64,
     skipped: bool,
@@ -172,6 +175,7 @@ fn encode_one(
         delta_frames: n(FrameKind::Delta),
         predict_frames: n(FrameKind::Predict),
         device: enc.stats.device.clone(),
+        device_note: enc.stats.device_note.clone(),
         seconds: secs,
         vertex_frames_per_second: (v * f) as f64 / secs,
         skipped: false,
@@ -249,6 +253,9 @@ pub fn run(a: EncodeArgs, quiet: bool) -> CliResult<ExitCode> {
         if a.json {
             out!("{}", serde_json::to_string_pretty(&row).unwrap_or_default());
         } else if !quiet {
+            if let Some(note) = &row.device_note {
+                eprintln!("hymesh: {note}");
+            }
             eprintln!(
                 "{} -> {}: {} vertices x {} frames, max error {:.6e} (measured {:.6e}), {} bytes, ratio {:.2}:1, \
                  {:.3} bits/vertex/frame (key {}, octree {}, delta {}, predict {}) in {:.2}s on {}",
@@ -315,6 +322,7 @@ pub fn run(a: EncodeArgs, quiet: bool) -> CliResult<ExitCode> {
                     delta_frames: 0,
                     predict_frames: 0,
                     device: String::new(),
+                    device_note: None,
                     seconds: 0.0,
                     vertex_frames_per_second: 0.0,
                     skipped: true,
