@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Regenerates the README's results table: compression ratio of --mode delta, octree, hybrid and best on
+"""Regenerates docs/DESIGN.md's table against the paper: compression ratio of --mode delta, octree, hybrid and best on
 chicken and dance at the paper's thresholds, every file checked by `hymesh verify`.
 
 Usage: python3 scripts/paper_table.py [--bin target/release/hymesh] [--data ../shared/data]

@@ -6,7 +6,7 @@
 //!
 //! It implements the hybrid method of Zhang, Owen and Xu ("Hybrid Coding for Animated Polygonal
 //! Meshes"): every inter frame is coded by an octree motion coder and by a delta coder, and the
-//! smaller is kept. See the README for the file-by-file map and docs/FORMAT.md for the bitstream.
+//! smaller is kept. docs/ARCHITECTURE.md maps the code, docs/FORMAT.md is the bitstream.
 //!
 //! ```
 //! use hymesh::{Animation, Decoder, Device, EncodeOptions, Encoder, Threshold};

@@ -9,19 +9,12 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use clap::{Parser, ValueEnum};
+use clap::Parser;
 use hymesh::{io, metrics, Animation, Decoder, Device, EncodeOptions, Encoder, FrameKind, Mode, Threshold};
 use hymesh_bench::{
     grid_decode, grid_encode, match_decoded, memcpy_bandwidth, same_triangles, DracoGrid, Grid, GridCodec,
 };
 use serde::Serialize;
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum DeviceArg {
-    Cpu,
-    Gpu,
-    Auto,
-}
 
 #[derive(Parser)]
 #[command(name = "hymesh-bench", about = "hymesh and its peers at the same guaranteed max error")]
@@ -38,8 +31,8 @@ struct Cli {
     #[arg(long)]
     quick: bool,
     /// Where hymesh's encoder runs its data-parallel stages.
-    #[arg(long, value_enum, default_value = "cpu")]
-    device: DeviceArg,
+    #[arg(long, default_value = "cpu", value_parser = clap::value_parser!(Device))]
+    device: Device,
     /// Python interpreter with DracoPy installed (for the Draco peer).
     #[arg(long, default_value = "python3")]
     python: String,
@@ -292,14 +285,9 @@ pub const DECODE_MAX_RUNS: usize = 5000;
 /// Passes of timing every decode again once every sequence is encoded, each pass over every
 /// sequence in turn, each sequence's decodes in a fresh process (each decode is timed
 /// `1 + RETIME_PASSES` times in all, minutes apart; the best is kept), against bursts of other work
-/// on a shared machine and against one process's draw of addresses. Both move a short decode's
-/// best time: at 4a80227's codec, fox-walk 0.05 % (0.3 ms) read 18.2 to 19.1 M vertex-frames/s in
-/// ten fresh processes of `decode_speed --runs 1500`, and 18.8 to 18.9 in ten with address-space
-/// randomisation off (`setarch -R`), run in turns with them;
-/// at 43e15d1, on a busier day, 15.6 to 18.6 and 15.8 to 18.6, while two runs of this bench on
-/// cesium-man and fox-walk alone, minutes apart, read it at 19.4 and 19.3 (README, "Timing a short
-/// decode"). Until 54a7709 a sequence's passes ran right after its thresholds, back to back: at
-/// d682a97 one slow spell covered all six of fox-walk's, which read 15.8 M/s.
+/// on a shared machine and against one process's draw of addresses: both move a short decode's
+/// best time by several percent, and a slow spell of the machine lasts minutes, so passes run
+/// back to back would all fall in it (docs/PERFORMANCE.md, "How speed is measured").
 pub const RETIME_PASSES: usize = 5;
 
 /// Runs `f` at least `runs` times and until `DECODE_MIN_S` seconds have been timed (at most
@@ -612,11 +600,7 @@ fn real_main() -> Result<(), String> {
     let wall = Instant::now();
     let started = now_utc();
     std::fs::create_dir_all(&cli.work).map_err(|e| format!("{}: {e}", cli.work.display()))?;
-    let device = match cli.device {
-        DeviceArg::Cpu => Device::Cpu,
-        DeviceArg::Gpu => Device::Gpu,
-        DeviceArg::Auto => Device::Auto,
-    };
+    let device = cli.device;
     let mut inputs = if cli.no_data { Vec::new() } else { discover(&cli.data)? };
     inputs.extend(cli.paths.iter().cloned());
     if inputs.is_empty() {

@@ -110,6 +110,19 @@ pub enum Device {
     Cpu,
 }
 
+impl std::str::FromStr for Device {
+    type Err = String;
+    /// `auto`, `gpu` or `cpu` (what the command lines take).
+    fn from_str(s: &str) -> std::result::Result<Device, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "auto" => Ok(Device::Auto),
+            "gpu" => Ok(Device::Gpu),
+            "cpu" => Ok(Device::Cpu),
+            _ => Err(format!("{s:?}: expected auto, gpu or cpu")),
+        }
+    }
+}
+
 /// Encoder settings.
 #[derive(Clone, Debug)]
 #[non_exhaustive]
@@ -177,8 +190,10 @@ pub struct FrameStats {
     pub delta_bytes: Option<usize>,
     /// Payload bytes the predictive coder needed (when it ran).
     pub predict_bytes: Option<usize>,
-    /// Predictor of a predictive frame.
+    /// Predictor of a predictive frame (its code, 1 to 3).
     pub predictor: Option<u32>,
+    /// Motion-field level of a predictive frame (0: none).
+    pub predict_field: Option<u32>,
     /// Delta bit depth chosen (when the delta coder ran).
     pub delta_bits: Option<u32>,
     /// Octree shape (when the octree coder ran).
@@ -253,9 +268,9 @@ struct CodedFrame {
     rec: Vec<[i32; 3]>,
 }
 
-/// Models of one key-frame interval.
+/// The adaptive models of one key-frame interval, one set per coder.
 #[derive(Clone, Default)]
-struct Models {
+struct IntervalModels {
     intra: IntraModels,
     octree: OctreeModels,
     delta: DeltaModels,
@@ -633,14 +648,14 @@ fn encode_interval(
 /// inter frames predicted from the coder's own reconstruction.
 struct IntervalCoder {
     mode: Mode,
-    models: Models,
+    models: IntervalModels,
     prev: Option<Vec<[i32; 3]>>,
     prev2: Option<Vec<[i32; 3]>>,
     /// Keep each frame's reconstruction in its [`CodedFrame`].
     keep: bool,
     /// Per predictive candidate (predictor + 4 x field level), its bytes in the last frame (0: not
     /// tried yet), for its [`LaneHint`] (which decides the work, not the bytes).
-    cand_len: [usize; 16],
+    cand_len: [usize; CANDIDATE_SLOTS],
     /// Frames to go before the sign-context trial runs again (it runs on every frame while it
     /// comes close to paying, else on every [`SIGN_PROBE`]th).
     sign_wait: u32,
@@ -650,189 +665,24 @@ impl IntervalCoder {
     fn new(mode: Mode, keep: bool) -> Self {
         IntervalCoder {
             mode,
-            models: Models::default(),
+            models: IntervalModels::default(),
             prev: None,
             prev2: None,
             keep,
-            cand_len: [0; 16],
+            cand_len: [0; CANDIDATE_SLOTS],
             sign_wait: 0,
         }
     }
 
+    /// Codes the next frame: the interval's first as a key frame, the others by every coder the
+    /// mode allows, the smallest kept.
     fn code(&mut self, ctx: &Ctx<'_>, orig: &[[i32; 3]], backend: &mut dyn Backend) -> CodedFrame {
-        let step = ctx.lattice.intra_step();
-        let frame = match self.prev.as_ref() {
-            None => {
-                let idx = intra_quantize(orig, step);
-                // Every key-frame predictor (they give the same reconstruction); the smallest kept.
-                let (payload, rec, models, twins) = (0..INTRA_PREDICTORS)
-                    .map(|predictor| {
-                        let mut enc = RangeEncoder::new();
-                        let mut models = self.models.intra.clone();
-                        let e = IntraEnc { indices: &idx, orig, predictor };
-                        let rec = code_intra(&mut enc, ctx.adj, orig.len(), step, Some(e), &mut models)
-                            .expect("encoder input in range");
-                        let twins = code_twins(&mut enc, &rec, Some(orig));
-                        (enc.finish_at_least(crate::container::min_key_payload(orig.len())), rec, models, twins)
-                    })
-                    .min_by_key(|c| c.0.len())
-                    .expect("at least one predictor");
-                self.models.intra = models;
-                self.models.predict = PredictModels::with_twins(twins, ctx.adj);
-                CodedFrame {
-                    kind: FrameKind::Key,
-                    // The container adds the key frame's sync prefix to its payload.
-                    stats: FrameStats {
-                        kind: Some(FrameKind::Key),
-                        bytes: payload.len() + crate::container::KEY_PREFIX_LEN,
-                        ..Default::default()
-                    },
-                    payload,
-                    rec,
-                }
-            }
+        let frame = match self.prev.take() {
+            None => self.code_key(ctx, orig),
             Some(prev) => {
-                let prev = prev.as_slice();
-                backend.begin_frame(prev, orig);
-                let models = &self.models;
-                let prev2 = self.prev2.as_deref();
-                let run_octree = |b: &mut dyn Backend| best_octree(ctx, prev, orig, &models.octree, b);
-                let run_delta = |b: &mut dyn Backend| {
-                    let (min, range) = delta_range(prev, orig);
-                    let mask = b.delta_check(prev, orig, min, range, ctx.lattice.r2);
-                    let params = DeltaParams { q: choose_depth(mask), min, range };
-                    let mut m = models.delta.clone();
-                    let mut enc = RangeEncoder::new();
-                    let rec = code_delta(&mut enc, prev, Some((orig, params)), &mut m).expect("encoder input in range");
-                    (enc.finish(), rec, m, params.q)
-                };
-                let cand_len = &self.cand_len;
-                let try_signs = self.sign_wait == 0;
-                let run_predict = || {
-                    // Predictor x field level, all tried (in parallel on the CPU). The field's fit
-                    // at a level is the same for every predictor: fit once per level, then code the
-                    // predictors with it.
-                    let ps: &[u32] = if prev2.is_some() { &[1, 2, 3] } else { &[1] };
-                    let fits: Vec<Option<Vec<[f64; 3]>>> = (0..=FIELD_LEVELS)
-                        .into_par_iter()
-                        .map(|field| (field > 0).then(|| field_fit(prev, orig, field)))
-                        .collect();
-                    let code = |key: usize, signs: bool, hint: LaneHint| {
-                        let (p, field) = (key as u32 % 4, key as u32 / 4);
-                        let mut m = models.predict.clone();
-                        let e = PredictEnc {
-                            orig,
-                            r2: ctx.lattice.r2,
-                            predictor: p,
-                            field,
-                            field_fit: fits[field as usize].as_deref(),
-                            signs,
-                        };
-                        let mut scratch = PredictScratch::default();
-                        let (payload, rec) = encode_predict(prev, prev2, ctx.adj, step, e, &mut m, &mut scratch, hint);
-                        (payload, rec, m, key)
-                    };
-                    // Which layouts to code first: from each candidate's last frame.
-                    let lanes_min = crate::coders::predict::lanes_min(prev.len());
-                    let cands = (0..=FIELD_LEVELS)
-                        .flat_map(|field| ps.iter().map(move |&p| (p + 4 * field) as usize))
-                        .collect::<Vec<_>>()
-                        .into_par_iter()
-                        .map(|key| code(key, false, LaneHint::after(cand_len[key], lanes_min)))
-                        .collect::<Vec<_>>();
-                    // The smallest, ties to the first in (predictor, level) order; then the same
-                    // with sign contexts, kept where it is SIGN_GAIN smaller (it decodes a little
-                    // slower: `predict.rs`).
-                    let mut lens = [0usize; 16];
-                    for c in &cands {
-                        lens[c.3] = c.0.len();
-                    }
-                    let best = cands.into_iter().min_by_key(|c| (c.0.len(), c.3 % 4, c.3 / 4)).unwrap();
-                    if !try_signs {
-                        return (best, lens, false);
-                    }
-                    let signed = code(best.3, true, LaneHint::after(best.0.len(), lanes_min));
-                    let (n, b) = (signed.0.len(), best.0.len());
-                    // Kept at SIGN_GAIN; tried again next frame from half that gain.
-                    let promising = n * 2 * SIGN_GAIN.1 <= b * (SIGN_GAIN.0 + SIGN_GAIN.1);
-                    (if n * SIGN_GAIN.1 <= b * SIGN_GAIN.0 { signed } else { best }, lens, promising)
-                };
-                let want_octree = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Octree);
-                let want_delta = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Delta);
-                let want_predict = self.mode == Mode::Best;
-                // On the CPU the candidates run in parallel (each with its own backend); the choice
-                // among them does not depend on it.
-                let (octree, (delta, predict)) = if backend.concurrent_trials() {
-                    let (mut b1, mut b2) = (CpuBackend::default(), CpuBackend::default());
-                    let r = rayon::join(
-                        || want_octree.then(|| run_octree(&mut b1)),
-                        || (want_delta.then(|| run_delta(&mut b2)), want_predict.then(run_predict)),
-                    );
-                    backend.add_times(b1.times());
-                    backend.add_times(b2.times());
-                    r
-                } else {
-                    let o = want_octree.then(|| run_octree(backend));
-                    (o, (want_delta.then(|| run_delta(backend)), want_predict.then(run_predict)))
-                };
-                // Every candidate's size for the next frame's hints, and when the sign trial runs
-                // next.
-                let predict = predict.map(|(pick, lens, promising)| {
-                    for (k, &l) in lens.iter().enumerate() {
-                        if l > 0 {
-                            self.cand_len[k] = l;
-                        }
-                    }
-                    self.sign_wait = match (try_signs, promising) {
-                        (true, true) => 0,
-                        (true, false) => SIGN_PROBE - 1,
-                        (false, _) => self.sign_wait - 1,
-                    };
-                    pick
-                });
-                let mut stats = FrameStats {
-                    octree_bytes: octree.as_ref().map(|o| o.0.len()),
-                    delta_bytes: delta.as_ref().map(|d| d.0.len()),
-                    predict_bytes: predict.as_ref().map(|d| d.0.len()),
-                    delta_bits: delta.as_ref().map(|d| d.3),
-                    octree_cells: octree.as_ref().map(|o| o.3.cells),
-                    octree_leaves: octree.as_ref().map(|o| o.3.leaves),
-                    octree_residual_leaves: octree.as_ref().map(|o| o.3.residual_leaves),
-                    octree_vec_step: octree.as_ref().map(|o| o.4),
-                    ..Default::default()
-                };
-                let sizes = [
-                    octree.as_ref().map_or(usize::MAX, |o| o.0.len()),
-                    delta.as_ref().map_or(usize::MAX, |d| d.0.len()),
-                    predict.as_ref().map_or(usize::MAX, |p| p.0.len()),
-                ];
-                // Ties go to the earlier coder: the paper's hybrid keeps the octree unless the delta frame
-                // is strictly smaller.
-                let pick = (0..3).min_by_key(|&i| (sizes[i], i)).unwrap();
-                match pick {
-                    0 => {
-                        let (payload, rec, m, _, _) = octree.unwrap();
-                        self.models.octree = m;
-                        stats.kind = Some(FrameKind::Octree);
-                        stats.bytes = payload.len();
-                        CodedFrame { kind: FrameKind::Octree, payload, stats, rec }
-                    }
-                    1 => {
-                        let (payload, rec, m, _) = delta.unwrap();
-                        self.models.delta = m;
-                        stats.kind = Some(FrameKind::Delta);
-                        stats.bytes = payload.len();
-                        CodedFrame { kind: FrameKind::Delta, payload, stats, rec }
-                    }
-                    _ => {
-                        let (payload, rec, m, p) = predict.unwrap();
-                        self.models.predict = m;
-                        stats.kind = Some(FrameKind::Predict);
-                        stats.predictor = Some(p as u32);
-                        stats.bytes = payload.len();
-                        CodedFrame { kind: FrameKind::Predict, payload, stats, rec }
-                    }
-                }
+                let f = self.code_inter(ctx, &prev, orig, backend);
+                self.prev = Some(prev);
+                f
             }
         };
         debug_assert!(frame.rec.iter().zip(orig).all(|(p, o)| crate::mesh::lattice::within(*p, *o, ctx.lattice.r2)));
@@ -841,6 +691,212 @@ impl IntervalCoder {
         self.prev2 = self.prev.replace(r);
         CodedFrame { kind, payload, stats, rec }
     }
+
+    /// A key frame: every key-frame predictor (they give the same reconstruction), the smallest
+    /// kept; it resets the interval's models.
+    fn code_key(&mut self, ctx: &Ctx<'_>, orig: &[[i32; 3]]) -> CodedFrame {
+        let step = ctx.lattice.intra_step();
+        let idx = intra_quantize(orig, step);
+        let (payload, rec, models, twins) = (0..INTRA_PREDICTORS)
+            .map(|predictor| {
+                let mut enc = RangeEncoder::new();
+                let mut models = self.models.intra.clone();
+                let e = IntraEnc { indices: &idx, orig, predictor };
+                let rec = code_intra(&mut enc, ctx.adj, orig.len(), step, Some(e), &mut models)
+                    .expect("encoder input in range");
+                let twins = code_twins(&mut enc, &rec, Some(orig));
+                (enc.finish_at_least(crate::container::min_key_payload(orig.len())), rec, models, twins)
+            })
+            .min_by_key(|c| c.0.len())
+            .expect("at least one predictor");
+        self.models.intra = models;
+        self.models.predict = PredictModels::with_twins(twins, ctx.adj);
+        CodedFrame {
+            kind: FrameKind::Key,
+            // The container adds the key frame's sync prefix to its payload.
+            stats: FrameStats {
+                kind: Some(FrameKind::Key),
+                bytes: payload.len() + crate::container::KEY_PREFIX_LEN,
+                ..Default::default()
+            },
+            payload,
+            rec,
+        }
+    }
+
+    /// An inter frame: each coder's trial, then the pick.
+    fn code_inter(
+        &mut self,
+        ctx: &Ctx<'_>,
+        prev: &[[i32; 3]],
+        orig: &[[i32; 3]],
+        backend: &mut dyn Backend,
+    ) -> CodedFrame {
+        backend.begin_frame(prev, orig);
+        let models = &self.models;
+        let prev2 = self.prev2.as_deref();
+        let run_octree = |b: &mut dyn Backend| best_octree(ctx, prev, orig, &models.octree, b);
+        let run_delta = |b: &mut dyn Backend| trial_delta(ctx, prev, orig, &models.delta, b);
+        let (cand_len, try_signs) = (&self.cand_len, self.sign_wait == 0);
+        let run_predict = || trial_predict(ctx, prev, prev2, orig, &models.predict, cand_len, try_signs);
+        let want_octree = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Octree);
+        let want_delta = matches!(self.mode, Mode::Best | Mode::Hybrid | Mode::Delta);
+        let want_predict = self.mode == Mode::Best;
+        // On the CPU the candidates run in parallel (each with its own backend); the choice
+        // among them does not depend on it.
+        let (octree, (delta, predict)) = if backend.concurrent_trials() {
+            let (mut b1, mut b2) = (CpuBackend::default(), CpuBackend::default());
+            let r = rayon::join(
+                || want_octree.then(|| run_octree(&mut b1)),
+                || (want_delta.then(|| run_delta(&mut b2)), want_predict.then(run_predict)),
+            );
+            backend.add_times(b1.times());
+            backend.add_times(b2.times());
+            r
+        } else {
+            let o = want_octree.then(|| run_octree(backend));
+            (o, (want_delta.then(|| run_delta(backend)), want_predict.then(run_predict)))
+        };
+        // Every candidate's size for the next frame's hints, and when the sign trial runs next.
+        let predict = predict.map(|(pick, lens, promising)| {
+            for (k, &l) in lens.iter().enumerate() {
+                if l > 0 {
+                    self.cand_len[k] = l;
+                }
+            }
+            self.sign_wait = match (try_signs, promising) {
+                (true, true) => 0,
+                (true, false) => SIGN_PROBE - 1,
+                (false, _) => self.sign_wait - 1,
+            };
+            pick
+        });
+        self.pick(octree, delta, predict)
+    }
+
+    /// The smallest trial; ties go to the earlier coder (octree, delta, predictive): the paper's
+    /// hybrid keeps the octree unless the delta frame is strictly smaller. Its models go on.
+    fn pick(
+        &mut self,
+        octree: Option<OctreeTrial>,
+        delta: Option<DeltaTrial>,
+        predict: Option<PredictTrial>,
+    ) -> CodedFrame {
+        let mut stats = FrameStats {
+            octree_bytes: octree.as_ref().map(|o| o.payload.len()),
+            delta_bytes: delta.as_ref().map(|d| d.payload.len()),
+            predict_bytes: predict.as_ref().map(|d| d.payload.len()),
+            delta_bits: delta.as_ref().map(|d| d.q),
+            octree_cells: octree.as_ref().map(|o| o.shape.cells),
+            octree_leaves: octree.as_ref().map(|o| o.shape.leaves),
+            octree_residual_leaves: octree.as_ref().map(|o| o.shape.residual_leaves),
+            octree_vec_step: octree.as_ref().map(|o| o.vec_step),
+            ..Default::default()
+        };
+        let sizes = [
+            octree.as_ref().map_or(usize::MAX, |o| o.payload.len()),
+            delta.as_ref().map_or(usize::MAX, |d| d.payload.len()),
+            predict.as_ref().map_or(usize::MAX, |p| p.payload.len()),
+        ];
+        let (kind, payload, rec) = match (0..3).min_by_key(|&i| (sizes[i], i)).unwrap() {
+            0 => {
+                let o = octree.unwrap();
+                self.models.octree = o.models;
+                (FrameKind::Octree, o.payload, o.rec)
+            }
+            1 => {
+                let d = delta.unwrap();
+                self.models.delta = d.models;
+                (FrameKind::Delta, d.payload, d.rec)
+            }
+            _ => {
+                let p = predict.unwrap();
+                self.models.predict = p.models;
+                stats.predictor = Some(p.cand.predictor as u32);
+                stats.predict_field = Some(p.cand.field);
+                (FrameKind::Predict, p.payload, p.rec)
+            }
+        };
+        stats.kind = Some(kind);
+        stats.bytes = payload.len();
+        CodedFrame { kind, payload, stats, rec }
+    }
+}
+
+/// The delta coder's trial: the coarsest bit depth whose quantization meets the bound.
+fn trial_delta(
+    ctx: &Ctx<'_>,
+    prev: &[[i32; 3]],
+    orig: &[[i32; 3]],
+    models: &DeltaModels,
+    b: &mut dyn Backend,
+) -> DeltaTrial {
+    let (min, range) = delta_range(prev, orig);
+    let mask = b.delta_check(prev, orig, min, range, ctx.lattice.r2);
+    let params = DeltaParams { q: choose_depth(mask), min, range };
+    let mut m = models.clone();
+    let mut enc = RangeEncoder::new();
+    let rec = code_delta(&mut enc, prev, Some((orig, params)), &mut m).expect("encoder input in range");
+    DeltaTrial { payload: enc.finish(), rec, models: m, q: params.q }
+}
+
+/// The predictive coder's trial: every predictor at every field level (in parallel), the smallest,
+/// ties to the first in [`Candidate`] order; then, when `try_signs`, the same with sign contexts,
+/// kept where it is `SIGN_GAIN` smaller (it decodes a little slower: `predict.rs`). Also every
+/// candidate's size (for the next frame's lane hints) and whether the sign trial should run again.
+fn trial_predict(
+    ctx: &Ctx<'_>,
+    prev: &[[i32; 3]],
+    prev2: Option<&[[i32; 3]]>,
+    orig: &[[i32; 3]],
+    models: &PredictModels,
+    cand_len: &[usize; CANDIDATE_SLOTS],
+    try_signs: bool,
+) -> (PredictTrial, [usize; CANDIDATE_SLOTS], bool) {
+    let step = ctx.lattice.intra_step();
+    let predictors: &[Predictor] = if prev2.is_some() {
+        &[Predictor::Neighbours, Predictor::Velocity, Predictor::SmoothedVelocity]
+    } else {
+        &[Predictor::Neighbours]
+    };
+    // The field's fit at a level is the same for every predictor: fit once per level.
+    let fits: Vec<Option<Vec<[f64; 3]>>> =
+        (0..=FIELD_LEVELS).into_par_iter().map(|field| (field > 0).then(|| field_fit(prev, orig, field))).collect();
+    let code = |cand: Candidate, signs: bool, hint: LaneHint| {
+        let mut m = models.clone();
+        let e = PredictEnc {
+            orig,
+            r2: ctx.lattice.r2,
+            predictor: cand.predictor as u32,
+            field: cand.field,
+            field_fit: fits[cand.field as usize].as_deref(),
+            signs,
+        };
+        let mut scratch = PredictScratch::default();
+        let (payload, rec) = encode_predict(prev, prev2, ctx.adj, step, e, &mut m, &mut scratch, hint);
+        PredictTrial { payload, rec, models: m, cand }
+    };
+    // Which layouts to code first: from each candidate's last frame.
+    let lanes_min = crate::coders::predict::lanes_min(prev.len());
+    let trials = (0..=FIELD_LEVELS)
+        .flat_map(|field| predictors.iter().map(move |&predictor| Candidate { predictor, field }))
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|c| code(c, false, LaneHint::after(cand_len[c.slot()], lanes_min)))
+        .collect::<Vec<_>>();
+    let mut lens = [0usize; CANDIDATE_SLOTS];
+    for t in &trials {
+        lens[t.cand.slot()] = t.payload.len();
+    }
+    let best = trials.into_iter().min_by_key(|t| (t.payload.len(), t.cand)).unwrap();
+    if !try_signs {
+        return (best, lens, false);
+    }
+    let signed = code(best.cand, true, LaneHint::after(best.payload.len(), lanes_min));
+    let (n, b) = (signed.payload.len(), best.payload.len());
+    // Kept at SIGN_GAIN; tried again next frame from half that gain.
+    let promising = n * 2 * SIGN_GAIN.1 <= b * (SIGN_GAIN.0 + SIGN_GAIN.1);
+    (if n * SIGN_GAIN.1 <= b * SIGN_GAIN.0 { signed } else { best }, lens, promising)
 }
 
 /// A predictive frame with sign contexts is kept when it is at most `SIGN_GAIN.0 / SIGN_GAIN.1`
@@ -868,7 +924,60 @@ fn encode_interval_mode(
         .collect()
 }
 
-type OctreeTrial = (Vec<u8>, Vec<[i32; 3]>, OctreeModels, OctreeStats, i32);
+/// The octree coder's best coding of a frame: over the vector steps tried, the smallest.
+struct OctreeTrial {
+    payload: Vec<u8>,
+    rec: Vec<[i32; 3]>,
+    models: OctreeModels,
+    shape: OctreeStats,
+    vec_step: i32,
+}
+
+/// The delta coder's coding of a frame.
+struct DeltaTrial {
+    payload: Vec<u8>,
+    rec: Vec<[i32; 3]>,
+    models: DeltaModels,
+    /// The bit depth chosen.
+    q: u32,
+}
+
+/// A predictive frame's predictor (the format's 2-bit code, `docs/FORMAT.md`, *Predict frame*).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Predictor {
+    /// The neighbours' motion on the previous position.
+    Neighbours = 1,
+    /// The vertex's own velocity, plus the neighbours' motion.
+    Velocity = 2,
+    /// The one-ring's mean velocity, plus the neighbours' motion.
+    SmoothedVelocity = 3,
+}
+
+/// Candidate slots: 4 predictor codes by field levels 0 to 3.
+const CANDIDATE_SLOTS: usize = 16;
+
+/// One predictive candidate. Ordered as ties are broken: by predictor, then field level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct Candidate {
+    predictor: Predictor,
+    /// Level of the motion field under the prediction (0: none).
+    field: u32,
+}
+
+impl Candidate {
+    /// Its slot in the per-candidate hints.
+    fn slot(self) -> usize {
+        self.predictor as usize + 4 * self.field as usize
+    }
+}
+
+/// A predictive candidate's coding of a frame.
+struct PredictTrial {
+    payload: Vec<u8>,
+    rec: Vec<[i32; 3]>,
+    models: PredictModels,
+    cand: Candidate,
+}
 
 /// Codes a frame with the octree coder at each candidate vector step; keeps the smallest.
 fn best_octree(
@@ -895,9 +1004,9 @@ fn best_octree(
             fit_cache: &mut fit_cache,
         };
         let (rec, st) = code_octree(&mut enc, prev, Some(e), &mut m).expect("encoder input in range");
-        let bytes = enc.finish();
-        if best.as_ref().is_none_or(|b| bytes.len() < b.0.len()) {
-            best = Some((bytes, rec, m, st, vs));
+        let payload = enc.finish();
+        if best.as_ref().is_none_or(|b| payload.len() < b.payload.len()) {
+            best = Some(OctreeTrial { payload, rec, models: m, shape: st, vec_step: vs });
         }
     }
     best.unwrap()

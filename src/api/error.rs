@@ -51,7 +51,7 @@ pub enum Error {
     #[error(
         "decoding this stream needs about {} MiB ({what}), more than the limit of {} MiB; \
          raise the limit (--max-memory) if the stream is trusted",
-        needed.div_ceil(1 << 20), limit >> 20
+        needed.div_ceil(1 << 20), limit.div_ceil(1 << 20)
     )]
     MemoryLimit { needed: u64, limit: u64, what: String },
 }

@@ -1024,14 +1024,9 @@ mod tests {
 
     #[test]
     fn garbage_decodes_to_an_error_or_valid_indices() {
-        let mut s = 5u64;
+        let mut rnd = crate::test_rng::lcg(5);
         for len in 0..200usize {
-            let data: Vec<u8> = (0..len)
-                .map(|_| {
-                    s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
-                    (s >> 56) as u8
-                })
-                .collect();
+            let data: Vec<u8> = (0..len).map(|_| rnd(256) as u8).collect();
             let v = 1 + len % 17;
             if let Ok(tris) = code_triangles(&mut RangeDecoder::new(&data), 300, v, None, NearWalk::Capped) {
                 assert!(tris.iter().flatten().all(|&i| (i as usize) < v));
@@ -1041,15 +1036,8 @@ mod tests {
 
     #[test]
     fn arbitrary_orders_and_degenerate_triangles() {
-        let mut s = 7u64;
-        let tris: Vec<[u32; 3]> = (0..500)
-            .map(|_| {
-                std::array::from_fn(|_| {
-                    s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
-                    ((s >> 33) % 97) as u32
-                })
-            })
-            .collect();
+        let mut rnd = crate::test_rng::lcg(7);
+        let tris: Vec<[u32; 3]> = (0..500).map(|_| std::array::from_fn(|_| rnd(97) as u32)).collect();
         round_trip(&tris, 97);
         round_trip(&[[0, 0, 0], [1, 1, 0], [0, 1, 1]], 2);
         round_trip(&[], 5);

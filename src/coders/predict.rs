@@ -405,10 +405,9 @@ impl<B: BitIo> Lanes for [B; 3] {
     }
     /// Out of line with every decision inline: the three coders' state stays in registers across
     /// the three residuals, where the integer model's nonzero path, out of line, would take it
-    /// through memory and back once a nonzero residual, on the decoding's dependency chain
-    /// (fox-walk's frames at 0.05 and 0.1 %, in three lanes from format 8, decode about 1.5 %
-    /// faster so). One lane keeps the residuals coded one by one inside the loop, as they are
-    /// used: grouped there, they measured 5–12 % slower on sequences of mostly zero residuals.
+    /// through memory and back once a nonzero residual, on the decoding's dependency chain. One
+    /// lane keeps the residuals coded one by one inside the loop, as they are used: grouped there,
+    /// most of them zero, they cost more than they save (docs/PERFORMANCE.md).
     #[inline(never)]
     fn residuals(&mut self, models: &mut [IntModel; 3], want: [i32; 3], sign: [usize; 3]) -> [i32; 3] {
         let [m0, m1, m2] = models;
@@ -681,8 +680,8 @@ impl<'a, 'e> Frame<'a, 'e> {
 
     /// [`Frame::run`] compiled for SSE4.1, for predictor 3 where the CPU has it ([`Frame::run_for`]
     /// chooses it at run time; the same integers). Its gathers widen 32-bit lanes to 64, one
-    /// instruction there: whole streams at 0.05–0.25 % decode 1.6–4.6 % faster (cesium-man,
-    /// chicken, dance). The other predictors' copies measured 2.5–2.7 % slower so and stay in SSE2.
+    /// instruction there; the other predictors' copies gain nothing from it and stay in SSE2
+    /// (docs/PERFORMANCE.md has both measurements).
     #[cfg(target_arch = "x86_64")]
     fn run_sse41<L: Lanes, const VEL: u8, const FIELD: bool, const SIGNS: bool>(
         &mut self,
@@ -751,8 +750,7 @@ impl<'a, 'e> Frame<'a, 'e> {
                     sv = self.vel[v].map(|x| x as i64);
                 }
                 // The same two gathers over the fixed-size slots and over the row: kept apart,
-                // because over the fixed arrays the compiler unrolls them (one loop over either as
-                // a slice measured 1.5 % slower).
+                // because over the fixed arrays the compiler unrolls them.
                 let (len, below);
                 if sl.fits {
                     (len, below) = (sl.len as usize, sl.below as usize);

@@ -53,10 +53,9 @@ impl IntModel {
     }
 
     /// [`IntModel::magnitude`] from class 2 on (both class decisions below it coded as "more").
-    /// Inline in every caller: out of line, a value of 4 or more took the range coder's state
-    /// through a call, and whole streams decode 0–2 % faster without it (README, "Inline
-    /// magnitudes"). The nonzero path that calls it stays out of line: inline too, it decodes
-    /// slower (`experiments/nonzero-inline.patch`).
+    /// Inline in every caller: out of line, a value of 4 or more takes the range coder's state
+    /// through a call. The nonzero path that calls it stays out of line, which decodes faster
+    /// (docs/PERFORMANCE.md has both measurements).
     #[inline(always)]
     fn magnitude_from_2<B: BitIo>(&mut self, io: &mut B, m: u32) -> u32 {
         let c_enc = 31 - m.max(1).leading_zeros();

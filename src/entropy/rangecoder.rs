@@ -9,9 +9,9 @@
 //! From format version 6 the range is 64 bits wide and renormalised 32 bits (four bytes) at a time
 //! ([`RangeEncoder`], [`RangeDecoder`]); versions 3 to 5 used LZMA's 32-bit range renormalised a
 //! byte at a time ([`RangeDecoder32`]). Both are one generic coder. The wide one refills a quarter as
-//! often, and each refill is a branch no predictor gets right: whole streams decode 3–10 % faster at
-//! 0.05–0.25 % (README, "A wider range coder"), at about the same size (the flush's search for
-//! trailing zeros makes up for the wider window).
+//! often, and each refill is a branch no predictor gets right (docs/PERFORMANCE.md measures it); its
+//! streams are about the same size, since the flush's search for trailing zeros makes up for the
+//! wider window.
 //!
 //! The decoder never panics and never loops on bad input: every read is bounds-checked, and running
 //! past the end is counted ([`RangeDecoderOf::overrun`]) so callers can reject truncated payloads.
