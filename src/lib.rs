@@ -33,7 +33,7 @@ pub mod io;
 mod mesh;
 
 pub use api::metrics;
-pub use compute::{kernels, synthetic};
+pub use compute::synthetic;
 pub use io::gltf;
 
 /// Helpers shared by the unit tests.
@@ -71,6 +71,7 @@ pub mod internals {
         kernel_source, CheckParams, Chunk, DeltaParams, GpuBackend, GpuKernels, DELTA_CHECK_WGSL, FIT_ACCUMULATE_WGSL,
         OCTREE_CHECK_WGSL,
     };
+    pub use crate::compute::kernels;
     pub use crate::container::{
         bound_frame_crc, crc, parse, parse_tolerant, stream_tag, Writer, KEY_PREFIX_LEN, MAX_FRAMES, MAX_VERTICES,
     };

@@ -6,13 +6,13 @@
 mod common;
 
 use common::{animate, grid, rnd, Motion};
-use hymesh::internals::{quantize_vectors, GpuKernels};
-use hymesh::kernels::{
+use hymesh::internals::kernels::{
     delta_check::delta_check,
     fit_accumulate::{fit_accumulate, solve},
     octree_check::octree_check,
     CellGeom,
 };
+use hymesh::internals::{quantize_vectors, GpuKernels};
 use hymesh::{Device, EncodeOptions, Encoder, Mode, Threshold};
 
 fn kernels() -> Option<GpuKernels> {

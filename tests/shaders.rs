@@ -1,10 +1,10 @@
 //! naga parses and validates every kernel, and the WGSL struct layouts match the Rust ones. Needs no GPU.
 #![cfg(feature = "gpu")]
 
+use hymesh::internals::kernels::CellGeom;
 use hymesh::internals::{
     kernel_source, CheckParams, Chunk, DeltaParams, DELTA_CHECK_WGSL, FIT_ACCUMULATE_WGSL, OCTREE_CHECK_WGSL,
 };
-use hymesh::kernels::CellGeom;
 
 fn validate(name: &str, src: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     let full = kernel_source(src);
