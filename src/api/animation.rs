@@ -23,10 +23,12 @@ impl Animation {
         Ok(a)
     }
 
+    /// Vertices per frame (those of frame 0).
     pub fn vertex_count(&self) -> usize {
         self.frames.first().map_or(0, Vec::len)
     }
 
+    /// Frames.
     pub fn frame_count(&self) -> usize {
         self.frames.len()
     }

@@ -161,15 +161,19 @@ impl Decoder {
         Decoder::open_with(path, &DecodeOptions::new())
     }
 
+    /// The stream's header.
     pub fn header(&self) -> &Header {
         &self.layout.header
     }
+    /// Vertices per frame.
     pub fn vertex_count(&self) -> usize {
         self.layout.header.vertex_count as usize
     }
+    /// Frames in the stream.
     pub fn frame_count(&self) -> usize {
         self.layout.header.frame_count as usize
     }
+    /// The triangle list, decoded when the stream was opened.
     pub fn triangles(&self) -> &[[u32; 3]] {
         &self.triangles
     }

@@ -127,10 +127,13 @@ impl std::str::FromStr for Device {
 #[derive(Clone, Debug)]
 #[non_exhaustive]
 pub struct EncodeOptions {
+    /// The guaranteed bound: a distance, or a percentage of frame 0's largest extent.
     pub max_error: Threshold,
+    /// Which coders inter frames may use.
     pub mode: Mode,
     /// A key frame every this many frames; 0 for frame 0 only.
     pub keyframe_interval: u32,
+    /// Where the data-parallel stages run; the file does not depend on it.
     pub device: Device,
     /// Keep the encoder's own reconstruction (what the decoder will output) in [`Encoded`].
     pub keep_reconstruction: bool,
@@ -181,6 +184,7 @@ impl EncodeOptions {
 #[derive(Clone, Debug, Default, serde::Serialize)]
 #[non_exhaustive]
 pub struct FrameStats {
+    /// How the frame was coded.
     pub kind: Option<FrameKind>,
     /// Payload bytes of the coded frame (without its 5-6 byte length and checksum).
     pub bytes: usize,
@@ -198,8 +202,11 @@ pub struct FrameStats {
     pub delta_bits: Option<u32>,
     /// Octree shape (when the octree coder ran).
     pub octree_cells: Option<u32>,
+    /// Octree leaves (when the octree coder ran).
     pub octree_leaves: Option<u32>,
+    /// Octree leaves with residuals (when the octree coder ran).
     pub octree_residual_leaves: Option<u32>,
+    /// Octree vector step, in lattice units (when the octree coder ran).
     pub octree_vec_step: Option<i32>,
 }
 
@@ -207,13 +214,17 @@ pub struct FrameStats {
 #[derive(Clone, Debug, Default)]
 #[non_exhaustive]
 pub struct EncodeStats {
+    /// The guaranteed bound `T`, in the data's units.
     pub max_error: f64,
+    /// Bytes of the compressed triangle list.
     pub triangle_bytes: usize,
+    /// Per frame, what the encoder did.
     pub frames: Vec<FrameStats>,
     /// The backend that ran the data-parallel stages ("cpu", or the GPU adapter).
     pub device: String,
     /// Why that backend, when it is not the one asked for or `Auto` chose (for the user to see).
     pub device_note: Option<String>,
+    /// Seconds in the backend's stages.
     pub times: StageTimes,
     /// Seconds in entropy coding and decisions outside the backend stages.
     pub coding_seconds: f64,
@@ -223,7 +234,9 @@ pub struct EncodeStats {
 #[derive(Clone, Debug)]
 #[non_exhaustive]
 pub struct Encoded {
+    /// The stream.
     pub bytes: Vec<u8>,
+    /// What the encoder did.
     pub stats: EncodeStats,
     /// The decoder's output, bit for bit, when [`EncodeOptions::keep_reconstruction`] was set.
     pub reconstruction: Option<Vec<Vec<[f32; 3]>>>,
@@ -284,10 +297,12 @@ struct Ctx<'a> {
 }
 
 impl Encoder {
+    /// An encoder with these options.
     pub fn new(opts: EncodeOptions) -> Self {
         Encoder { opts }
     }
 
+    /// Its options.
     pub fn options(&self) -> &EncodeOptions {
         &self.opts
     }

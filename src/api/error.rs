@@ -12,13 +12,20 @@ pub enum Error {
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// What the system said.
         #[source]
         source: std::io::Error,
     },
     /// An input mesh or animation file is malformed.
     #[error("{path}: {message}")]
-    BadInput { path: PathBuf, message: String },
+    BadInput {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// The animation handed to the encoder is inconsistent.
     #[error("invalid animation: {0}")]
     InvalidAnimation(String),
@@ -30,13 +37,32 @@ pub enum Error {
         "max error {max_error:e} is finer than float32 resolves at coordinates of magnitude {magnitude:e}; \
          use a max error of at least {min_max_error:e}"
     )]
-    ThresholdTooFine { max_error: f64, magnitude: f64, min_max_error: f64 },
+    ThresholdTooFine {
+        /// The bound asked for.
+        max_error: f64,
+        /// The data's largest coordinate magnitude.
+        magnitude: f64,
+        /// The smallest bound that works there.
+        min_max_error: f64,
+    },
     /// The data moves too far for the lattice at this threshold.
     #[error("frame {frame}: coordinates span more than 2^28 lattice units (threshold {max_error:e}); use a coarser max error")]
-    RangeTooLarge { frame: usize, max_error: f64 },
+    RangeTooLarge {
+        /// The first frame that does.
+        frame: usize,
+        /// The bound.
+        max_error: f64,
+    },
     /// A `.hym` stream is malformed, truncated or damaged.
     #[error("corrupt stream at byte {offset}{}: {message}", frame.map(|f| format!(" (frame {f})")).unwrap_or_default())]
-    Corrupt { offset: u64, frame: Option<usize>, message: String },
+    Corrupt {
+        /// Byte offset of the damage.
+        offset: u64,
+        /// The frame, when the damage is in one.
+        frame: Option<usize>,
+        /// What is wrong.
+        message: String,
+    },
     /// The stream is valid but of a version or feature this build does not know.
     #[error("unsupported stream: {0}")]
     Unsupported(String),
@@ -53,7 +79,14 @@ pub enum Error {
          raise the limit (--max-memory) if the stream is trusted",
         needed.div_ceil(1 << 20), limit.div_ceil(1 << 20)
     )]
-    MemoryLimit { needed: u64, limit: u64, what: String },
+    MemoryLimit {
+        /// Bytes the stream's counts need ([`crate::Header::decode_memory`]).
+        needed: u64,
+        /// The limit, bytes.
+        limit: u64,
+        /// The counts.
+        what: String,
+    },
 }
 
 impl Error {

@@ -53,8 +53,11 @@ impl Sizes {
 /// A run of frames a damaged stream lost, for reports.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct LostFrames {
+    /// First lost frame.
     pub first: usize,
+    /// Last lost frame.
     pub last: usize,
+    /// Frames lost.
     pub count: usize,
     /// Why the first is lost.
     pub cause: String,
@@ -88,7 +91,9 @@ impl LostFrames {
 /// bytes out of place).
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct DamageReport {
+    /// The runs of lost frames.
     pub lost_frames: Vec<LostFrames>,
+    /// Damage that lost no frame (a damaged index, bytes out of place).
     pub damage: Vec<String>,
 }
 
@@ -118,11 +123,17 @@ impl DamageReport {
 /// The error of the intact frames against the original.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ErrorReport {
+    /// Largest Euclidean error of any vertex of any intact frame.
     pub max_error: f64,
+    /// `max_error` ÷ the bound (at most 1 where the guarantee holds).
     pub max_error_over_bound: f64,
+    /// Where it is: frame.
     pub max_at_frame: usize,
+    /// Where it is: vertex.
     pub max_at_vertex: usize,
+    /// Root mean square of the per-vertex errors.
     pub rms_error: f64,
+    /// Karni–Gotsman error, in percent.
     pub kg_error: f64,
 }
 
@@ -130,18 +141,25 @@ pub struct ErrorReport {
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 #[non_exhaustive]
 pub struct VerifyReport {
+    /// Frames in the stream.
     pub frames: usize,
+    /// Frames decoded intact.
     pub intact_frames: usize,
     #[serde(flatten)]
+    /// What is lost or damaged.
     pub damage: DamageReport,
     /// Located frames whose checksum fails (a lost range's later frames are checked too).
     pub checksum_failures: Vec<usize>,
+    /// Whether anything is lost or damaged.
     pub damaged: bool,
     /// The stream's guaranteed bound `T`.
     pub bound: f64,
     #[serde(flatten)]
+    /// Sizes and ratios.
     pub sizes: Sizes,
+    /// Seconds the decode took.
     pub decode_seconds: f64,
+    /// Intact vertex-frames decoded per second.
     pub decode_vertex_frames_per_second: f64,
     /// Against the original, when one was given: measured on the intact frames.
     #[serde(flatten)]

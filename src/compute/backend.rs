@@ -16,8 +16,11 @@ use crate::compute::kernels::CellGeom;
 /// Time spent per stage, for benchmarks.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StageTimes {
+    /// Least-squares fits.
     pub fit: f64,
+    /// Per-vertex error checks.
     pub check: f64,
+    /// Transfers to and from the device.
     pub transfer: f64,
 }
 

@@ -78,6 +78,7 @@ impl FormatFeatures {
 pub const TRAILER_MAGIC: [u8; 4] = *b"HYMI";
 /// Limits on counts (checked before any allocation they size).
 pub const MAX_VERTICES: u32 = 1 << 26;
+/// The most frames a stream may have.
 pub const MAX_FRAMES: u32 = 1 << 24;
 pub const MAX_TRIANGLES: u32 = 1 << 27;
 const HEADER_LEN: usize = 78;
@@ -118,6 +119,7 @@ impl FrameKind {
             _ => None,
         }
     }
+    /// Its name in reports.
     pub fn name(self) -> &'static str {
         match self {
             FrameKind::Key => "key",
@@ -135,8 +137,11 @@ pub struct Header {
     /// Format version of the stream: [`VERSION`] for every stream this build writes; it also reads
     /// versions from [`OLDEST_READ`] on (`docs/FORMAT.md`).
     pub version: u16,
+    /// `V`, vertices per frame.
     pub vertex_count: u32,
+    /// `F`, frames.
     pub frame_count: u32,
+    /// Triangles in the triangle list.
     pub triangle_count: u32,
     /// Key frame every this many frames (0: frame 0 only).
     pub keyframe_interval: u32,
@@ -150,7 +155,9 @@ pub struct Header {
     /// Encoder mode that wrote the stream (informational; `None` for a code this build does not
     /// know).
     pub mode: Option<Mode>,
+    /// Frames per second, when the source said.
     pub frame_rate: Option<f32>,
+    /// Time of frame 0 in frames (as in PC2), when the source said.
     pub start_frame: Option<f32>,
 }
 
@@ -188,9 +195,11 @@ impl Header {
 /// Where one frame lies in the file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct FrameEntry {
+    /// How the frame is coded.
     pub kind: FrameKind,
     /// Offset of the frame's payload.
     pub offset: u64,
+    /// Payload bytes.
     pub len: u32,
     /// Checksum over the frame's length-and-kind field and payload.
     pub crc: u32,
@@ -214,6 +223,7 @@ pub struct Layout {
     pub index: Vec<(u32, u64)>,
 }
 
+/// CRC-32 (IEEE) of `bytes`.
 pub fn crc(bytes: &[u8]) -> u32 {
     crc32fast::hash(bytes)
 }
@@ -330,6 +340,7 @@ pub struct Writer<W: std::io::Write> {
 }
 
 impl<W: std::io::Write> Writer<W> {
+    /// Starts a stream: writes the header and the triangle block.
     pub fn new(mut out: W, h: &Header, triangles: &[u8]) -> std::io::Result<Writer<W>> {
         let mut head = header_bytes(h);
         let tag = stream_tag(&head[12..12 + HEADER_LEN], crc(triangles));
@@ -714,8 +725,11 @@ fn with_frame(e: Error, f: usize) -> Error {
 /// Something wrong in a stream: where (byte offset, and the frame when there is one) and what.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Damage {
+    /// Byte offset.
     pub offset: u64,
+    /// The frame, when the damage is in one.
     pub frame: Option<usize>,
+    /// What is wrong.
     pub message: String,
 }
 
@@ -747,6 +761,7 @@ impl std::fmt::Display for Damage {
 /// depend on it; `frames.end` is the next key frame (or the frame count).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LostRange {
+    /// The frames lost.
     pub frames: std::ops::Range<usize>,
     /// Why `frames.start` is lost.
     pub cause: Damage,

@@ -19,7 +19,9 @@ const PC2_MAGIC: &[u8; 12] = b"POINTCACHE2\0";
 /// A mesh read from OBJ: positions in file order and fan-triangulated faces.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ObjMesh {
+    /// Positions, in the file's `v` order.
     pub positions: Vec<[f32; 3]>,
+    /// Triangles (polygons fan-triangulated), 0-based.
     pub triangles: Vec<[u32; 3]>,
 }
 
