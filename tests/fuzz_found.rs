@@ -1,0 +1,50 @@
+//! Inputs the fuzz targets (`fuzz/`) found, kept as regression tests: each one made a reader panic,
+//! abort or accept something wrong. The fuzz input is rebuilt here from the fields that matter.
+
+use std::path::Path;
+
+/// `fuzz/artifacts/pc2/crash-f0603dd5...` (the `pc2` target, within its first 211 executions):
+/// 1,280,068,684 points × 1,280,068,684 samples. `points × samples × 12` overflows u64, so the
+/// truncation check passed (issue 27 item 4): an overflow panic in a debug build, a huge allocation
+/// in a release one. The reader must refuse it as truncated.
+#[test]
+fn pc2_header_whose_size_overflows() {
+    let mut b = b"POINTCACHE2\0".to_vec();
+    b.extend_from_slice(&1i32.to_le_bytes());
+    let huge = i32::from_le_bytes(*b"LLLL");
+    b.extend_from_slice(&huge.to_le_bytes()); // points
+    b.extend_from_slice(&0f32.to_le_bytes()); // start frame
+    b.extend_from_slice(&1f32.to_le_bytes()); // sample rate
+    b.extend_from_slice(&huge.to_le_bytes()); // samples
+    b.resize(244, 0);
+    let r = std::panic::catch_unwind(|| hymesh::io::parse_pc2(&b, Path::new("ovf.pc2")));
+    let r = r.expect("parse_pc2 panics on a header whose size overflows");
+    let e = r.expect_err("parse_pc2 accepts 1.6e18 points × samples in 244 bytes");
+    assert!(e.to_string().contains("ovf.pc2"), "{e}");
+}
+
+/// `fuzz/artifacts/gltf/crash-11df3d33...` (the `gltf` target, within its first 2,227 executions):
+/// an animation channel whose target path is not one of glTF's four. The gltf crate's validation
+/// does not report it, and `target().property()` then panics ("attempted to unwrap an invalid
+/// item") in `list_animations` and `read_gltf`, so `hymesh encode x.gltf` panics. It must be an
+/// error naming the channel.
+#[test]
+fn gltf_channel_with_an_unknown_target_path() {
+    let doc = r#"{"asset":{"version":"2.0"},
+        "buffers":[{"byteLength":8,"uri":"data:application/octet-stream;base64,AAAAAAAAgD8="}],
+        "bufferViews":[{"buffer":0,"byteLength":8}],
+        "accessors":[{"bufferView":0,"componentType":5126,"count":2,"type":"SCALAR","min":[0],"max":[1]}],
+        "nodes":[{}],
+        "animations":[{"channels":[{"sampler":0,"target":{"node":0,"path":"bogus"}}],
+                       "samplers":[{"input":0,"output":0}]}]}"#;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad-path.gltf");
+    std::fs::write(&path, doc).unwrap();
+    let listed = std::panic::catch_unwind(|| hymesh::gltf::list_animations(&path));
+    let listed = listed.expect("list_animations panics on an unknown channel target path");
+    assert!(listed.is_err(), "list_animations accepts an unknown channel target path: {listed:?}");
+    let read = std::panic::catch_unwind(|| hymesh::gltf::read_gltf(&path, None, 30.0));
+    let read = read.expect("read_gltf panics on an unknown channel target path");
+    let e = read.expect_err("read_gltf accepts an unknown channel target path");
+    assert!(e.to_string().contains("bad-path.gltf"), "{e}");
+}
