@@ -48,3 +48,23 @@ fn gltf_channel_with_an_unknown_target_path() {
     let e = read.expect_err("read_gltf accepts an unknown channel target path");
     assert!(e.to_string().contains("bad-path.gltf"), "{e}");
 }
+
+/// `fuzz/artifacts/gltf/crash-a9c7c26f...` (the `gltf` target, after about 47,000 executions): a
+/// GLB whose header gives a total length below the header's own 12 bytes. The gltf crate (1.4.1,
+/// `binary.rs:252`) computes `length - 12` unchecked: an overflow panic wherever overflow checks
+/// are on (debug builds, `cargo test`), a wrapped length refused as too long in a release build.
+/// hymesh must refuse it (check the length before handing the bytes to the crate).
+#[test]
+fn glb_whose_length_is_below_its_header() {
+    let mut glb = b"glTF".to_vec();
+    glb.extend_from_slice(&2u32.to_le_bytes()); // version
+    glb.extend_from_slice(&0u32.to_le_bytes()); // total length: 0 < 12
+    glb.resize(64, 0);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("short.glb");
+    std::fs::write(&path, &glb).unwrap();
+    let read = std::panic::catch_unwind(|| hymesh::gltf::read_gltf(&path, None, 30.0));
+    let read = read.expect("read_gltf panics on a GLB length below 12");
+    let e = read.expect_err("read_gltf accepts a GLB length below 12");
+    assert!(e.to_string().contains("short.glb"), "{e}");
+}

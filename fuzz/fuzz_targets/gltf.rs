@@ -7,8 +7,9 @@
 //!
 //! Limits of the harness, not of the reader: a buffer URI other than `data:` and `buffer.bin`
 //! (a path that could name any file: issue 27 item 7) is skipped, and so is an animation longer than
-//! `MAX_FRAMES` frames at 30 fps (a two-key file can honestly ask for 2^24 frames), and so is a
-//! channel target path the reader panics on (see `unknown_target_path`).
+//! `MAX_FRAMES` frames at 30 fps (a two-key file can honestly ask for 2^24 frames), and so are a
+//! channel target path and a GLB length the reader panics on (`unknown_target_path`,
+//! `glb_length_underflows`).
 #![no_main]
 
 use std::path::PathBuf;
@@ -47,7 +48,17 @@ fn unknown_target_path(doc: &gltf::Document) -> bool {
     doc.as_json().animations.iter().flat_map(|a| &a.channels).any(|c| matches!(c.target.path, Checked::Invalid))
 }
 
+/// A GLB whose total length is below its 12-byte header: the gltf crate subtracts unchecked and
+/// panics where overflow checks are on (`artifacts/gltf/crash-a9c7c26f...`, `tests/fuzz_found.rs`).
+/// Skipped until hymesh checks it first.
+fn glb_length_underflows(data: &[u8]) -> bool {
+    data.starts_with(b"glTF") && data.get(8..12).is_some_and(|b| u32::from_le_bytes(b.try_into().unwrap()) < 12)
+}
+
 fuzz_target!(|data: &[u8]| {
+    if glb_length_underflows(data) {
+        return;
+    }
     let (model, buffer) = if data.starts_with(b"glTF") {
         (data, &[][..])
     } else {
