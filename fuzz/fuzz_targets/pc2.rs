@@ -8,19 +8,8 @@ use std::path::Path;
 use hymesh::io::{parse_pc2, pc2_bytes};
 use libfuzzer_sys::fuzz_target;
 
-/// Issue 27 item 4, found again here in a second (`artifacts/pc2/crash-f0603dd5...`, and
-/// `tests/fuzz_found.rs`): a header whose `points × samples × 12` overflows u64 passes the truncation
-/// check. Skipped until the reader checks it, so that the target looks further.
-fn size_overflows(data: &[u8]) -> bool {
-    let at = |o: usize| data.get(o..o + 4).map_or(0, |b| i32::from_le_bytes(b.try_into().unwrap()).max(0) as u64);
-    at(16).checked_mul(at(28)).and_then(|n| n.checked_mul(12)).and_then(|n| n.checked_add(32)).is_none()
-}
-
 fuzz_target!(|data: &[u8]| {
     let path = Path::new("fuzz.pc2");
-    if size_overflows(data) {
-        return;
-    }
     let Ok((frames, start, rate)) = parse_pc2(data, path) else { return };
     assert!(!frames.is_empty());
     let points = frames[0].len();
