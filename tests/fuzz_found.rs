@@ -1,7 +1,25 @@
 //! Inputs the fuzz targets (`fuzz/`) found, kept as regression tests: each one made a reader panic,
 //! abort or accept something wrong. The fuzz input is rebuilt here from the fields that matter.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// A fresh folder for one test, removed when it is dropped.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(test: &str) -> Scratch {
+        let d = std::env::temp_dir().join(format!("hymesh-fuzz-found-{}-{test}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Scratch(d)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
 
 /// `fuzz/artifacts/pc2/crash-f0603dd5...` (the `pc2` target, within its first 211 executions):
 /// 1,280,068,684 points × 1,280,068,684 samples. `points × samples × 12` overflows u64, so the
@@ -23,30 +41,45 @@ fn pc2_header_whose_size_overflows() {
     assert!(e.to_string().contains("ovf.pc2"), "{e}");
 }
 
-/// `fuzz/artifacts/gltf/crash-11df3d33...` (the `gltf` target, within its first 2,227 executions):
-/// an animation channel whose target path is not one of glTF's four. The gltf crate's validation
-/// does not report it, and `target().property()` then panics ("attempted to unwrap an invalid
-/// item") in `list_animations` and `read_gltf`, so `hymesh encode x.gltf` panics. It must be an
-/// error naming the channel.
-#[test]
-fn gltf_channel_with_an_unknown_target_path() {
-    let doc = r#"{"asset":{"version":"2.0"},
-        "buffers":[{"byteLength":8,"uri":"data:application/octet-stream;base64,AAAAAAAAgD8="}],
-        "bufferViews":[{"buffer":0,"byteLength":8}],
-        "accessors":[{"bufferView":0,"componentType":5126,"count":2,"type":"SCALAR","min":[0],"max":[1]}],
-        "nodes":[{}],
-        "animations":[{"channels":[{"sampler":0,"target":{"node":0,"path":"bogus"}}],
-                       "samplers":[{"input":0,"output":0}]}]}"#;
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("bad-path.gltf");
+/// An animation channel's target as `list_animations` and `read_gltf` see it, with `target` spliced
+/// into a document that is otherwise valid.
+fn gltf_channel_target(dir: &Path, name: &str, target: &str) -> PathBuf {
+    let doc = format!(
+        r#"{{"asset":{{"version":"2.0"}},
+        "buffers":[{{"byteLength":8,"uri":"data:application/octet-stream;base64,AAAAAAAAgD8="}}],
+        "bufferViews":[{{"buffer":0,"byteLength":8}}],
+        "accessors":[{{"bufferView":0,"componentType":5126,"count":2,"type":"SCALAR","min":[0],"max":[1]}}],
+        "nodes":[{{}}],
+        "animations":[{{"channels":[{{"sampler":0,"target":{target}}}],
+                       "samplers":[{{"input":0,"output":0}}]}}]}}"#
+    );
+    let path = dir.join(name);
     std::fs::write(&path, doc).unwrap();
-    let listed = std::panic::catch_unwind(|| hymesh::gltf::list_animations(&path));
-    let listed = listed.expect("list_animations panics on an unknown channel target path");
-    assert!(listed.is_err(), "list_animations accepts an unknown channel target path: {listed:?}");
-    let read = std::panic::catch_unwind(|| hymesh::gltf::read_gltf(&path, None, 30.0));
-    let read = read.expect("read_gltf panics on an unknown channel target path");
-    let e = read.expect_err("read_gltf accepts an unknown channel target path");
-    assert!(e.to_string().contains("bad-path.gltf"), "{e}");
+    path
+}
+
+/// `fuzz/artifacts/gltf/crash-11df3d33...` (the `gltf` target, within its first 2,227 executions)
+/// and `crash-76b7d581...` (after about 116,000): an animation channel whose target path is not one
+/// of glTF's four, or whose target node is past the node list. The gltf crate's validation checks
+/// neither (it does check the channel's sampler and the sampler's accessors), and
+/// `target().property()` / `target().node()` then panic ("attempted to unwrap an invalid item",
+/// "called `Option::unwrap()` on a `None` value") in `list_animations` and `read_gltf`, so
+/// `hymesh encode x.gltf` panics. Each must be an error naming the file.
+#[test]
+fn gltf_channel_with_an_unknown_target_path_or_node() {
+    let dir = Scratch::new("channel-target");
+    for (name, target) in
+        [("bad-path.gltf", r#"{"node":0,"path":"bogus"}"#), ("bad-node.gltf", r#"{"node":3,"path":"translation"}"#)]
+    {
+        let path = gltf_channel_target(&dir.0, name, target);
+        let listed = std::panic::catch_unwind(|| hymesh::gltf::list_animations(&path));
+        let listed = listed.unwrap_or_else(|_| panic!("list_animations panics on {name}"));
+        assert!(listed.is_err(), "list_animations accepts {name}: {listed:?}");
+        let read = std::panic::catch_unwind(|| hymesh::gltf::read_gltf(&path, None, 30.0));
+        let read = read.unwrap_or_else(|_| panic!("read_gltf panics on {name}"));
+        let e = read.expect_err("read_gltf accepts a channel target it cannot resolve");
+        assert!(e.to_string().contains(name), "{e}");
+    }
 }
 
 /// `fuzz/artifacts/gltf/crash-a9c7c26f...` (the `gltf` target, after about 47,000 executions): a
@@ -60,8 +93,8 @@ fn glb_whose_length_is_below_its_header() {
     glb.extend_from_slice(&2u32.to_le_bytes()); // version
     glb.extend_from_slice(&0u32.to_le_bytes()); // total length: 0 < 12
     glb.resize(64, 0);
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("short.glb");
+    let dir = Scratch::new("short-glb");
+    let path = dir.0.join("short.glb");
     std::fs::write(&path, &glb).unwrap();
     let read = std::panic::catch_unwind(|| hymesh::gltf::read_gltf(&path, None, 30.0));
     let read = read.expect("read_gltf panics on a GLB length below 12");

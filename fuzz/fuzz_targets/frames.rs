@@ -3,7 +3,7 @@
 //! sequential decoding.
 #![no_main]
 
-use hymesh::internals::{crc, parse_tolerant};
+use hymesh::internals::crc;
 use hymesh::Decoder;
 use libfuzzer_sys::fuzz_target;
 
@@ -11,12 +11,16 @@ use libfuzzer_sys::fuzz_target;
 /// costs time in proportion, not a timeout.
 const BUDGET: usize = 1 << 21;
 
-/// Rewrites every checksum (header, triangle block, each locatable frame, index) to match the bytes,
-/// so that mutated payloads reach the frame decoders instead of failing their checksums.
+/// Rewrites every checksum (header, triangle block, each frame, index) to match the bytes, so that
+/// mutated payloads reach the frame decoders instead of failing their checksums. The frames are
+/// walked in order from the end of the triangle block by their length words, as far as they go;
+/// from version 9 each frame's checksum is bound to its number and to the stream tag (key frames)
+/// or the previous frame's checksum (docs/FORMAT.md, *Bound checksums*), and is recomputed so.
 fn repair_checksums(b: &mut [u8]) {
     if b.len() < 12 {
         return;
     }
+    let version = u16::from_le_bytes([b[8], b[9]]);
     let hl = u16::from_le_bytes([b[10], b[11]]) as usize;
     let h_end = 12 + hl;
     if b.len() < h_end + 12 {
@@ -26,17 +30,48 @@ fn repair_checksums(b: &mut [u8]) {
     b[h_end..h_end + 4].copy_from_slice(&c.to_le_bytes());
     let tl = u32::from_le_bytes(b[h_end + 4..h_end + 8].try_into().unwrap()) as usize;
     let t0 = h_end + 12;
-    if b.len() >= t0 + tl {
-        let c = crc(&b[t0..t0 + tl]);
-        b[h_end + 8..h_end + 12].copy_from_slice(&c.to_le_bytes());
+    let Some(t_end) = t0.checked_add(tl).filter(|&e| e <= b.len()) else { return };
+    let tri_crc = crc(&b[t0..t_end]);
+    b[h_end + 8..h_end + 12].copy_from_slice(&tri_crc.to_le_bytes());
+    let fields = &b[12..h_end];
+    let frame_count = fields.get(4..8).map_or(0, |c| u32::from_le_bytes(c.try_into().unwrap()));
+    // The stream tag: the header fields with the frame count as zeros, then the triangle checksum.
+    let mut tagged = fields.to_vec();
+    if tagged.len() >= 8 {
+        tagged[4..8].fill(0);
     }
-    let Ok((layout, _)) = parse_tolerant(b) else { return };
-    for e in layout.frames.iter().filter(|e| e.start > 0) {
-        let (s, o, l) = (e.start as usize, e.offset as usize, e.len as usize);
-        let mut m = b[s..o - 4].to_vec();
-        m.extend_from_slice(&b[o..o + l]);
+    tagged.extend_from_slice(&tri_crc.to_le_bytes());
+    let tag = crc(&tagged);
+    let (mut pos, mut prev) = (t_end, 0u32);
+    for f in 0..frame_count {
+        let start = pos;
+        let mut word = 0u64;
+        let mut ok = false;
+        for i in 0..10 {
+            let Some(&x) = b.get(pos) else { return };
+            pos += 1;
+            word |= ((x & 0x7F) as u64) << (7 * i);
+            if x & 0x80 == 0 {
+                ok = true;
+                break;
+            }
+        }
+        let len = (word >> 2) as usize;
+        let Some(end) = pos.checked_add(4).and_then(|p| p.checked_add(len)).filter(|&e| ok && e <= b.len()) else {
+            return;
+        };
+        let mut m = Vec::with_capacity(8 + (pos - start) + len);
+        if version >= 9 {
+            let link = if word & 3 == 0 { tag } else { prev };
+            m.extend_from_slice(&link.to_le_bytes());
+            m.extend_from_slice(&f.to_le_bytes());
+        }
+        m.extend_from_slice(&b[start..pos]);
+        m.extend_from_slice(&b[pos + 4..end]);
         let c = crc(&m);
-        b[o - 4..o].copy_from_slice(&c.to_le_bytes());
+        b[pos..pos + 4].copy_from_slice(&c.to_le_bytes());
+        prev = c;
+        pos = end;
     }
     // The index: count and entries, then its checksum, just before the 12-byte trailer.
     let n = b.len();
@@ -54,6 +89,10 @@ fuzz_target!(|data: &[u8]| {
     check(data);
     let mut repaired = data.to_vec();
     repair_checksums(&mut repaired);
+    if Decoder::new(data.to_vec()).is_ok() {
+        // The repair computes checksums as the format does: on an intact stream it changes nothing.
+        assert!(repaired == data, "checksum repair changes an intact stream");
+    }
     if repaired != data {
         check(&repaired);
     }

@@ -7,8 +7,8 @@
 //!
 //! Limits of the harness, not of the reader: a buffer URI other than `data:` and `buffer.bin`
 //! (a path that could name any file: issue 27 item 7) is skipped, and so is an animation longer than
-//! `MAX_FRAMES` frames at 30 fps (a two-key file can honestly ask for 2^24 frames), and so are a
-//! channel target path and a GLB length the reader panics on (`unknown_target_path`,
+//! `MAX_FRAMES` frames at 30 fps (a two-key file can honestly ask for 2^24 frames), and so are the
+//! channel targets and GLB lengths the reader panics on (`unresolvable_target`,
 //! `glb_length_underflows`).
 #![no_main]
 
@@ -40,12 +40,17 @@ fn uris_confined(doc: &gltf::Document) -> bool {
     })
 }
 
-/// A channel target path other than glTF's four: the gltf crate's validation lets it through and
-/// hymesh then panics (`artifacts/gltf/crash-11df3d33...`, `tests/fuzz_found.rs`). Skipped until
-/// the reader checks it, so that the target looks further.
-fn unknown_target_path(doc: &gltf::Document) -> bool {
+/// A channel target path other than glTF's four, or a target node past the node list: the gltf
+/// crate's validation lets both through and hymesh then panics (`artifacts/gltf/crash-11df3d33...`,
+/// `crash-76b7d581...`, `tests/fuzz_found.rs`). Skipped until the reader checks them, so that the
+/// target looks further.
+fn unresolvable_target(doc: &gltf::Document) -> bool {
     use gltf::json::validation::Checked;
-    doc.as_json().animations.iter().flat_map(|a| &a.channels).any(|c| matches!(c.target.path, Checked::Invalid))
+    let root = doc.as_json();
+    root.animations
+        .iter()
+        .flat_map(|a| &a.channels)
+        .any(|c| matches!(c.target.path, Checked::Invalid) || c.target.node.value() >= root.nodes.len())
 }
 
 /// A GLB whose total length is below its 12-byte header: the gltf crate subtracts unchecked and
@@ -68,7 +73,7 @@ fuzz_target!(|data: &[u8]| {
         }
     };
     match gltf::Gltf::from_slice_without_validation(model) {
-        Ok(g) if !uris_confined(&g.document) || unknown_target_path(&g.document) => return,
+        Ok(g) if !uris_confined(&g.document) || unresolvable_target(&g.document) => return,
         _ => {}
     }
     let d = dir();
