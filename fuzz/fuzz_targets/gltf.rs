@@ -91,7 +91,7 @@ fuzz_target!(|data: &[u8]| {
     };
     let span = list.first().map_or(0.0, |a| (a.end as f64 - a.start as f64) * FPS as f64);
     let frames = (span + 1e-4).floor() + 1.0;
-    if !(frames <= MAX_FRAMES) {
+    if frames.is_nan() || frames > MAX_FRAMES {
         return;
     }
     for (i, a) in list.iter().enumerate() {
