@@ -69,7 +69,7 @@ fn gltf_channel_target(dir: &Path, name: &str, target: &str) -> PathBuf {
 fn gltf_channel_with_an_unknown_target_path_or_node() {
     let dir = Scratch::new("channel-target");
     for (name, target) in
-        [("bad-path.gltf", r#"{"node":0,"path":"bogus"}"#), ("bad-node.gltf", r#"{"node":3,"path":"translation"}"#)]
+        [("bad-path.gltf", r#"{"node":0,"path":"bogus"}"#), ("bad-node.gltf", r#"{"node":3,"path":"weights"}"#)]
     {
         let path = gltf_channel_target(&dir.0, name, target);
         let listed = std::panic::catch_unwind(|| hymesh::gltf::list_animations(&path));
