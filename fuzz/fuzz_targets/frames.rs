@@ -86,10 +86,10 @@ fn repair_checksums(b: &mut [u8]) {
 }
 
 fuzz_target!(|data: &[u8]| {
-    check(data);
+    let intact = check(data);
     let mut repaired = data.to_vec();
     repair_checksums(&mut repaired);
-    if Decoder::new(data.to_vec()).is_ok() {
+    if intact {
         // The repair computes checksums as the format does: on an intact stream it changes nothing.
         assert!(repaired == data, "checksum repair changes an intact stream");
     }
@@ -98,15 +98,16 @@ fuzz_target!(|data: &[u8]| {
     }
 });
 
-fn check(data: &[u8]) {
-    let Ok(mut dec) = Decoder::new_tolerant(data.to_vec()) else { return };
+/// Returns whether strict decoding succeeded (within the work limit).
+fn check(data: &[u8]) -> bool {
+    let Ok(mut dec) = Decoder::new_tolerant(data.to_vec()) else { return false };
     let (v, n) = (dec.vertex_count(), dec.frame_count());
     if v.saturating_mul(n) > BUDGET {
         // Decode what the budget allows, frame by frame.
         for f in 0..(BUDGET / v.max(1)).min(n) {
             let _ = dec.decode_frame(f);
         }
-        return;
+        return false;
     }
     let (frames, lost) = dec.decode_all_keep_going();
     assert_eq!(frames.len(), n);
@@ -133,7 +134,11 @@ fn check(data: &[u8]) {
             for (a, b) in anim.frames.iter().zip(&frames) {
                 assert!(Some(a) == b.as_ref());
             }
+            true
         }
-        Err(_) => assert!(!lost.is_empty() || !dec.damage().is_empty(), "strict decode fails on an intact stream"),
+        Err(_) => {
+            assert!(!lost.is_empty() || !dec.damage().is_empty(), "strict decode fails on an intact stream");
+            false
+        }
     }
 }
