@@ -926,12 +926,20 @@ fn check_document(doc: &Document) -> std::result::Result<(), String> {
             }
         }
     }
-    // Nor does it report a channel target path outside glTF's four, which `property()` unwraps.
+    // Nor does it report a channel target path outside glTF's four, or a target node past the
+    // nodes, which `property()` and `node()` unwrap.
     for (a, anim) in root.animations.iter().enumerate() {
         for (c, ch) in anim.channels.iter().enumerate() {
             if !matches!(ch.target.path, Checked::Valid(_)) {
                 return Err(format!(
                     "animation {a} channel {c}: target path is none of translation, rotation, scale, weights"
+                ));
+            }
+            if ch.target.node.value() >= root.nodes.len() {
+                return Err(format!(
+                    "animation {a} channel {c}: target node {} of {} nodes",
+                    ch.target.node.value(),
+                    root.nodes.len()
                 ));
             }
         }
