@@ -166,3 +166,24 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 pub fn names_folder(path: &Path) -> bool {
     path.to_string_lossy().ends_with('/') || path.is_dir()
 }
+
+/// `--animation` / `--fps`: what a glTF input (or original) bakes; other inputs ignore them.
+#[derive(clap::Args)]
+pub struct GltfArgs {
+    /// For .gltf / .glb: the animation to bake, by name or index (default: animation 0; the rest
+    /// pose when the file has none).
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
+    /// For .gltf / .glb: frames per second at which the animation is sampled [default: 30].
+    #[arg(long, value_name = "F")]
+    pub fps: Option<f32>,
+}
+
+impl GltfArgs {
+    pub fn select(&self) -> crate::encode::GltfSelect<'_> {
+        crate::encode::GltfSelect {
+            animation: self.animation.as_deref(),
+            fps: self.fps.unwrap_or(hymesh::gltf::DEFAULT_FPS),
+        }
+    }
+}

@@ -8,7 +8,7 @@ use std::time::Instant;
 use hymesh::{io, metrics, Animation, Decoder, EncodeOptions, Encoder, FrameKind, Sizes};
 use serde_json::json;
 
-use crate::args::{names_folder, progress, same_file, usage, CliResult, DeviceArg, ModeArg, ThresholdArgs};
+use crate::args::{names_folder, progress, same_file, usage, CliResult, DeviceArg, GltfArgs, ModeArg, ThresholdArgs};
 use crate::out;
 
 /// Compress an animation (NAME.pc2 with NAME.obj, or a folder of OBJ frames) into a .hym file;
@@ -41,13 +41,8 @@ pub struct EncodeArgs {
     /// OBJ with the triangle list, for a .pc2 input (default: NAME.obj beside it).
     #[arg(long)]
     mesh: Option<PathBuf>,
-    /// For .gltf / .glb inputs: the animation to bake, by name or index (default: animation 0; the
-    /// rest pose when the file has none).
-    #[arg(long, value_name = "NAME|INDEX")]
-    animation: Option<String>,
-    /// For .gltf / .glb inputs: frames per second at which the animation is sampled [default: 30].
-    #[arg(long, value_name = "F")]
-    fps: Option<f32>,
+    #[command(flatten)]
+    gltf: GltfArgs,
     /// Where the data-parallel stages run: auto takes a hardware GPU when there is one.
     #[arg(long, value_enum, default_value = "auto")]
     device: DeviceArg,
@@ -114,12 +109,6 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 pub struct GltfSelect<'a> {
     pub animation: Option<&'a str>,
     pub fps: f32,
-}
-
-impl<'a> GltfSelect<'a> {
-    fn new(a: &'a EncodeArgs) -> Self {
-        GltfSelect { animation: a.animation.as_deref(), fps: a.fps.unwrap_or(hymesh::gltf::DEFAULT_FPS) }
-    }
 }
 
 /// Reads an encode input: a .gltf / .glb with the chosen animation and frame rate, anything else
@@ -245,7 +234,7 @@ pub fn run(a: EncodeArgs, quiet: bool) -> CliResult<ExitCode> {
             a.mesh.as_deref(),
             &a.output,
             &opts,
-            GltfSelect::new(&a),
+            a.gltf.select(),
             &|n| pb.set_length(n as u64),
             &|n| pb.set_position(n as u64),
         )?;
@@ -334,7 +323,7 @@ pub fn run(a: EncodeArgs, quiet: bool) -> CliResult<ExitCode> {
                 let done = total.fetch_add(n.saturating_sub(prev), std::sync::atomic::Ordering::Relaxed) + n - prev;
                 pb.set_position(done as u64);
             };
-            match encode_one(input, None, output, &opts, GltfSelect::new(&a), &|n| pb.inc_length(n as u64), &tick) {
+            match encode_one(input, None, output, &opts, a.gltf.select(), &|n| pb.inc_length(n as u64), &tick) {
                 Ok(r) => Some(r),
                 Err(e) => {
                     pb.suspend(|| eprintln!("hymesh: error: {}: {e}", input.display()));

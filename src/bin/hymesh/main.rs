@@ -75,12 +75,8 @@ enum Cmd {
         /// OBJ with the triangle list, for a .pc2 original (default: NAME.obj beside it).
         #[arg(long)]
         mesh: Option<PathBuf>,
-        /// For a .gltf / .glb original: the animation, by name or index (default: animation 0).
-        #[arg(long, value_name = "NAME|INDEX")]
-        animation: Option<String>,
-        /// For a .gltf / .glb original: frames per second it was sampled at [default: 30].
-        #[arg(long, value_name = "F")]
-        fps: Option<f32>,
+        #[command(flatten)]
+        gltf: args::GltfArgs,
         /// Print the report as JSON on stdout.
         #[arg(long)]
         json: bool,
@@ -109,10 +105,8 @@ fn run(cli: Cli) -> CliResult<ExitCode> {
         }
         Cmd::Info { input, json, memory } => info::run(&input, json, memory),
         Cmd::Bench(a) => bench::run(a),
-        Cmd::Verify { input, original, mesh, animation, fps, json, memory } => {
-            let select =
-                encode::GltfSelect { animation: animation.as_deref(), fps: fps.unwrap_or(hymesh::gltf::DEFAULT_FPS) };
-            verify::run(&input, original.as_deref(), mesh.as_deref(), select, json, memory)
+        Cmd::Verify { input, original, mesh, gltf, json, memory } => {
+            verify::run(&input, original.as_deref(), mesh.as_deref(), gltf.select(), json, memory)
         }
     }
 }
